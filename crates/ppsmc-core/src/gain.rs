@@ -1,0 +1,163 @@
+//! The hybrid gain G_hyb (`eq: Ghyb`) with the mixed-power or the Gaussian
+//! (`eq:Gin_gauss`) inner law.
+
+use crate::Real;
+use crate::error::{ConfigError, Constraint, Param, err, non_negative, positive};
+
+/// The inner-tube law G_in, used where |z| <= eps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum InnerLaw<T> {
+    /// G_in(z) = a |z|^gamma + b |z|^alpha (`eq: Ghyb`), a, b >= 0, a + b > 0, alpha > 1.
+    MixedPower {
+        /// Coefficient of |z|^gamma.
+        a: T,
+        /// Coefficient of |z|^alpha.
+        b: T,
+        /// Power alpha > 1.
+        alpha: T,
+    },
+    /// G_in(z) = Lambda sqrt(pi/2) e^{-z^2/2} (`eq:Gin_gauss`), Lambda > 0.
+    Gaussian {
+        /// Lambda > 0.
+        lambda: T,
+    },
+}
+
+/// Parameters of the hybrid gain (`eq: Ghyb`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HybridGainConfig<T> {
+    /// Constant outer gain k0 > 0.
+    pub k0: T,
+    /// Saturating outer gain k1 >= 0.
+    pub k1: T,
+    /// Power 0 < gamma < 1 (outer law and mixed-power inner law).
+    pub gamma: T,
+    /// Outer-law knee eps0 > 0.
+    pub eps0: T,
+    /// Tube half-width 0 < eps <= eps0 separating the inner and outer laws.
+    pub eps: T,
+    /// The inner law.
+    pub inner: InnerLaw<T>,
+}
+
+/// Which branch of `eq: Ghyb` produced the gain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Region {
+    /// |z| <= eps: G_in.
+    #[default]
+    Inner,
+    /// |z| > eps: G_out.
+    Outer,
+}
+
+impl Region {
+    /// 0 for inner, 1 for outer (trace column encoding).
+    pub const fn code(self) -> u8 {
+        match self {
+            Region::Inner => 0,
+            Region::Outer => 1,
+        }
+    }
+}
+
+/// A gain value and the region it came from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainEval<T> {
+    /// G_hyb(z) >= 0.
+    pub gain: T,
+    /// The branch used.
+    pub region: Region,
+}
+
+/// The validated hybrid gain G_hyb (`eq: Ghyb`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HybridGain<T> {
+    cfg: HybridGainConfig<T>,
+    eps0_pow_gamma: T,
+}
+
+impl<T: Real> HybridGainConfig<T> {
+    /// Validates: k0 > 0, k1 >= 0, 0 < gamma < 1, 0 < eps <= eps0, and the inner law's
+    /// rules (a, b >= 0 with a + b > 0 and alpha > 1; or Lambda > 0); all finite.
+    pub fn build(self) -> Result<HybridGain<T>, ConfigError> {
+        HybridGain::new(self)
+    }
+}
+
+impl<T: Real> HybridGain<T> {
+    /// See [`HybridGainConfig::build`].
+    pub fn new(c: HybridGainConfig<T>) -> Result<Self, ConfigError> {
+        positive(Param::K0, c.k0)?;
+        non_negative(Param::K1, c.k1)?;
+        positive(Param::Gamma, c.gamma)?;
+        if c.gamma >= T::one() {
+            return Err(err(Param::Gamma, Constraint::OpenUnitInterval));
+        }
+        positive(Param::Eps0, c.eps0)?;
+        positive(Param::Eps, c.eps)?;
+        if c.eps > c.eps0 {
+            return Err(err(Param::Eps, Constraint::AtMostEps0));
+        }
+        match c.inner {
+            InnerLaw::MixedPower { a, b, alpha } => {
+                non_negative(Param::A, a)?;
+                non_negative(Param::B, b)?;
+                if !(a + b > T::zero()) {
+                    return Err(err(Param::A, Constraint::SumPositive));
+                }
+                positive(Param::Alpha, alpha)?;
+                if alpha <= T::one() {
+                    return Err(err(Param::Alpha, Constraint::GreaterThanOne));
+                }
+            }
+            InnerLaw::Gaussian { lambda } => {
+                positive(Param::GaussLambda, lambda)?;
+            }
+        }
+        Ok(Self {
+            cfg: c,
+            eps0_pow_gamma: c.eps0.powf(c.gamma),
+        })
+    }
+
+    /// The configuration this gain was built from.
+    pub fn config(&self) -> &HybridGainConfig<T> {
+        &self.cfg
+    }
+
+    /// G_out(r) = k0 + k1 r^gamma / (eps0^gamma + r^gamma), r = |z|.
+    #[inline]
+    pub fn outer(&self, r: T) -> T {
+        let rg = r.abs().powf(self.cfg.gamma);
+        self.cfg.k0 + self.cfg.k1 * rg / (self.eps0_pow_gamma + rg)
+    }
+
+    /// G_in(r) for the configured inner law, r = |z|.
+    #[inline]
+    pub fn inner(&self, r: T) -> T {
+        let r = r.abs();
+        match self.cfg.inner {
+            InnerLaw::MixedPower { a, b, alpha } => a * r.powf(self.cfg.gamma) + b * r.powf(alpha),
+            InnerLaw::Gaussian { lambda } => {
+                lambda * (T::PI() / T::lit(2.0)).sqrt() * (-r * r / T::lit(2.0)).exp()
+            }
+        }
+    }
+
+    /// G_hyb(z): the outer law for |z| > eps, the inner law for |z| <= eps.
+    #[inline]
+    pub fn eval(&self, z: T) -> GainEval<T> {
+        let r = z.abs();
+        if r > self.cfg.eps {
+            GainEval {
+                gain: self.outer(r),
+                region: Region::Outer,
+            }
+        } else {
+            GainEval {
+                gain: self.inner(r),
+                region: Region::Inner,
+            }
+        }
+    }
+}

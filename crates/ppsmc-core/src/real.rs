@@ -1,0 +1,78 @@
+//! The one float bound of the crate: [`Real`], implemented for `f32` and `f64`.
+
+use core::fmt::{Debug, Display};
+use num_traits::{Float, FloatConst};
+
+/// A real scalar: every item of the crate is generic over it, so the same controller
+/// runs in `f32` on a microcontroller and in `f64` on a desktop.
+///
+/// The special functions come from `libm` (erf, erfc) and `statrs` (the inverse error
+/// functions, evaluated in `f64` and rounded for `f32`).
+pub trait Real: Float + FloatConst + Debug + Display + Default + Send + Sync + 'static {
+    /// Converts an `f64` constant (rounded to nearest for `f32`).
+    fn lit(x: f64) -> Self;
+    /// Converts to `f64` (exact for both implementations).
+    fn to_f64_exact(self) -> f64;
+    /// The error function erf(x).
+    fn erf(self) -> Self;
+    /// The complementary error function erfc(x) = 1 - erf(x), accurate for large x.
+    fn erfc(self) -> Self;
+    /// The inverse error function on (-1, 1).
+    fn erf_inv(self) -> Self;
+    /// The inverse complementary error function on (0, 2).
+    fn erfc_inv(self) -> Self;
+}
+
+impl Real for f64 {
+    #[inline]
+    fn lit(x: f64) -> Self {
+        x
+    }
+    #[inline]
+    fn to_f64_exact(self) -> f64 {
+        self
+    }
+    #[inline]
+    fn erf(self) -> Self {
+        libm::erf(self)
+    }
+    #[inline]
+    fn erfc(self) -> Self {
+        libm::erfc(self)
+    }
+    #[inline]
+    fn erf_inv(self) -> Self {
+        statrs::function::erf::erf_inv(self)
+    }
+    #[inline]
+    fn erfc_inv(self) -> Self {
+        statrs::function::erf::erfc_inv(self)
+    }
+}
+
+impl Real for f32 {
+    #[inline]
+    fn lit(x: f64) -> Self {
+        x as f32
+    }
+    #[inline]
+    fn to_f64_exact(self) -> f64 {
+        f64::from(self)
+    }
+    #[inline]
+    fn erf(self) -> Self {
+        libm::erff(self)
+    }
+    #[inline]
+    fn erfc(self) -> Self {
+        libm::erfcf(self)
+    }
+    #[inline]
+    fn erf_inv(self) -> Self {
+        statrs::function::erf::erf_inv(f64::from(self)) as f32
+    }
+    #[inline]
+    fn erfc_inv(self) -> Self {
+        statrs::function::erf::erfc_inv(f64::from(self)) as f32
+    }
+}

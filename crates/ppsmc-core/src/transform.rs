@@ -1,0 +1,69 @@
+//! The erf transformation of `eq:ppf_transform` and the factors of `eq: chi defined`.
+//!
+//! x = rho erf(xi), xi = erfinv(x / rho), finite only while |x| < rho.
+
+use crate::Real;
+
+/// The state is on or outside the envelope, |x| >= rho: xi is not finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutsideEnvelope {
+    /// |x| / rho (>= 1, or NaN-free +inf when rho underflows).
+    pub ratio: f64,
+}
+
+/// xi = erfinv(x / rho) in the margin form: xi = sign(x) erfc_inv(m), m = (rho - |x|) / rho,
+/// with rho - |x| formed first, which keeps full relative precision near the boundary
+/// (PAPER-NOTES; `eq:ppf_transform`). Returns an error, never NaN or infinity, when
+/// |x| >= rho or an input is not finite.
+#[inline]
+pub fn xi_from_x<T: Real>(x: T, rho: T) -> Result<T, OutsideEnvelope> {
+    let ax = x.abs();
+    let gap = rho - ax;
+    if !(gap > T::zero()) || !rho.is_finite() || !x.is_finite() {
+        let ratio = (ax / rho).to_f64_exact();
+        return Err(OutsideEnvelope {
+            ratio: if ratio.is_finite() { ratio } else { f64::MAX },
+        });
+    }
+    let m = gap / rho;
+    // m in (0, 1]; erfc_inv(m) is finite and >= 0 there.
+    let mag = m.erfc_inv();
+    if !mag.is_finite() {
+        return Err(OutsideEnvelope { ratio: 1.0 });
+    }
+    Ok(if x < T::zero() { -mag } else { mag })
+}
+
+/// Psi(xi) = erf(xi) (the paper's Psi).
+#[inline]
+pub fn psi<T: Real>(xi: T) -> T {
+    xi.erf()
+}
+
+/// Psi'(xi) = (2 / sqrt(pi)) e^{-xi^2}.
+#[inline]
+pub fn psi_prime<T: Real>(xi: T) -> T {
+    T::FRAC_2_SQRT_PI() * (-xi * xi).exp()
+}
+
+/// chi(t, xi) = 1 / (rho Psi'(xi)) = (sqrt(pi) / 2) e^{xi^2} / rho (`eq: chi defined`).
+/// It overflows to +inf only for |xi| beyond about 26.6 (f64) or 9.4 (f32); use
+/// [`inv_chi`] where the reciprocal is wanted.
+#[inline]
+pub fn chi<T: Real>(xi: T, rho: T) -> T {
+    (T::PI().sqrt() / T::lit(2.0)) * (xi * xi).exp() / rho
+}
+
+/// 1 / chi = (2 / sqrt(pi)) rho e^{-xi^2}, computed directly so it never overflows
+/// (it underflows to 0 far outside any reachable xi).
+#[inline]
+pub fn inv_chi<T: Real>(xi: T, rho: T) -> T {
+    T::FRAC_2_SQRT_PI() * rho * (-xi * xi).exp()
+}
+
+/// The scaled disturbance bound dbar_xi(xi0) = (sqrt(pi)/2) e^{xi0^2} d_max / rho_inf
+/// (`eq:dbar_xi`, `eq: dbar zero`): the worst |chi d| while |xi| <= xi0.
+#[inline]
+pub fn dbar_xi<T: Real>(xi0: T, d_max: T, rho_inf: T) -> T {
+    chi(xi0, rho_inf) * d_max
+}

@@ -1,0 +1,1 @@
+//! ppsmc-sim
