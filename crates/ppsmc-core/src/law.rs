@@ -79,7 +79,9 @@ pub struct ControlOutput<T> {
     pub u_unsat: T,
     /// The sliding variable: xi for the first-order law, s for the second-order laws.
     pub s: T,
-    /// xi = erfinv(e1 / rho) when |e1| < rho; `None` outside the envelope.
+    /// xi = erfinv(e1 / rho) for the laws that use it (first-order and barrier laws);
+    /// `None` for the laws that do not need it (as-written and baseline laws, which use
+    /// e1 / rho directly and stay defined outside the envelope).
     pub xi: Option<T>,
     /// rho(t).
     pub rho: T,
@@ -362,8 +364,7 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for SecondOrderPpf<T, P> 
         let s = m.e2 + self.c * psi;
         let g = self.core.gain.eval(s);
         let num = -m.f - (self.c / rho) * (m.e2 - rho_dot * psi) - g.gain * self.core.sign.eval(s);
-        let xi = xi_from_x(m.e1, rho).ok();
-        self.core.finish(state, m, num, s, xi, (rho, rho_dot), g)
+        self.core.finish(state, m, num, s, None, (rho, rho_dot), g)
     }
 }
 
@@ -412,8 +413,7 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for Baseline<T, P> {
         let s = m.e2 + self.c * m.e1;
         let g = self.core.gain.eval(s);
         let num = -m.f - self.c * m.e2 - g.gain * self.core.sign.eval(s);
-        let xi = xi_from_x(m.e1, rho).ok();
-        self.core.finish(state, m, num, s, xi, (rho, rho_dot), g)
+        self.core.finish(state, m, num, s, None, (rho, rho_dot), g)
     }
 }
 

@@ -11,10 +11,14 @@ pub struct OutsideEnvelope {
     pub ratio: f64,
 }
 
-/// xi = erfinv(x / rho) in the margin form: xi = sign(x) erfc_inv(m), m = (rho - |x|) / rho,
-/// with rho - |x| formed first, which keeps full relative precision near the boundary
-/// (PAPER-NOTES; `eq:ppf_transform`). Returns an error, never NaN or infinity, when
-/// |x| >= rho or an input is not finite.
+/// xi = erfinv(x / rho) (`eq:ppf_transform`). Returns an error, never NaN or infinity,
+/// when |x| >= rho or an input is not finite.
+///
+/// For |x| >= rho/2 it uses the margin form xi = sign(x) erfc_inv(m), m = (rho - |x|) / rho,
+/// with rho - |x| formed first (exact there), which keeps full relative precision near
+/// the boundary where erf_inv(x / rho) loses digits (PAPER-NOTES). For |x| < rho/2 it
+/// uses erf_inv(x / rho) directly: there the margin form would lose relative precision
+/// instead (m is close to 1, and xi ~ (sqrt(pi)/2)(1 - m) cancels).
 #[inline]
 pub fn xi_from_x<T: Real>(x: T, rho: T) -> Result<T, OutsideEnvelope> {
     let ax = x.abs();
@@ -25,8 +29,12 @@ pub fn xi_from_x<T: Real>(x: T, rho: T) -> Result<T, OutsideEnvelope> {
             ratio: if ratio.is_finite() { ratio } else { f64::MAX },
         });
     }
+    if ax < rho / T::lit(2.0) {
+        // |x / rho| < 1/2: erf_inv is finite and relatively accurate there.
+        return Ok((x / rho).erf_inv());
+    }
     let m = gap / rho;
-    // m in (0, 1]; erfc_inv(m) is finite and >= 0 there.
+    // m in (0, 1/2]; erfc_inv(m) is finite and > 0 there.
     let mag = m.erfc_inv();
     if !mag.is_finite() {
         return Err(OutsideEnvelope { ratio: 1.0 });

@@ -1,0 +1,134 @@
+//! Matched disturbances d(t) with a known bound |d| <= d_max (`eq:disturbance`).
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A disturbance signal: its value at t and a bound that holds for all t.
+pub trait Disturbance {
+    /// d(t).
+    fn value(&self, t: f64) -> f64;
+    /// A bound d_max with |d(t)| <= d_max for all t.
+    fn bound(&self) -> f64;
+}
+
+/// The built-in disturbances.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Signal {
+    /// amplitude sin(omega t + phase); omega in rad/s, phase in rad.
+    Sine {
+        /// Amplitude (>= 0).
+        amplitude: f64,
+        /// Angular frequency, rad/s.
+        omega: f64,
+        /// Phase, rad.
+        phase: f64,
+    },
+    /// A constant value.
+    Constant(f64),
+    /// `before` for t < t0, `after` from t0 on.
+    Step {
+        /// Switching time, s.
+        t0: f64,
+        /// Value before t0.
+        before: f64,
+        /// Value from t0.
+        after: f64,
+    },
+    /// The sum of the parts.
+    Sum(Vec<Signal>),
+    /// A seeded random signal bounded by construction: knots every `tau` seconds with
+    /// values uniform in [-bound, bound], joined linearly.
+    Random(RandomSignal),
+}
+
+impl Signal {
+    /// The paper's disturbance d(t) = 0.25 sin(10 t).
+    pub fn paper() -> Self {
+        Signal::Sine {
+            amplitude: 0.25,
+            omega: 10.0,
+            phase: 0.0,
+        }
+    }
+}
+
+impl Disturbance for Signal {
+    #[inline]
+    fn value(&self, t: f64) -> f64 {
+        match self {
+            Signal::Sine {
+                amplitude,
+                omega,
+                phase,
+            } => amplitude * (omega * t + phase).sin(),
+            Signal::Constant(c) => *c,
+            Signal::Step { t0, before, after } => {
+                if t < *t0 {
+                    *before
+                } else {
+                    *after
+                }
+            }
+            Signal::Sum(parts) => parts.iter().map(|p| p.value(t)).sum(),
+            Signal::Random(r) => r.value(t),
+        }
+    }
+    fn bound(&self) -> f64 {
+        match self {
+            Signal::Sine { amplitude, .. } => amplitude.abs(),
+            Signal::Constant(c) => c.abs(),
+            Signal::Step { before, after, .. } => before.abs().max(after.abs()),
+            Signal::Sum(parts) => parts.iter().map(Disturbance::bound).sum(),
+            Signal::Random(r) => r.bound,
+        }
+    }
+}
+
+/// A seeded, bounded random signal (piecewise linear between random knots).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RandomSignal {
+    bound: f64,
+    tau: f64,
+    knots: Vec<f64>,
+}
+
+impl RandomSignal {
+    /// Knots every `tau` s over [0, t_end] (plus one), values uniform in [-bound, bound]
+    /// drawn from ChaCha8 seeded with `seed`. The same seed gives the same signal on
+    /// every machine. `tau` and `t_end` must be > 0 and `bound` >= 0.
+    pub fn new(bound: f64, tau: f64, t_end: f64, seed: u64) -> Self {
+        let tau = if tau > 0.0 && tau.is_finite() {
+            tau
+        } else {
+            0.1
+        };
+        let bound = if bound.is_finite() { bound.abs() } else { 0.0 };
+        let n = ((t_end.max(0.0) / tau).ceil() as usize).min(10_000_000) + 2;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let knots = (0..n)
+            .map(|_| bound * (2.0 * rng.random::<f64>() - 1.0))
+            .collect();
+        Self { bound, tau, knots }
+    }
+    /// d(t), linear between knots; held at the last knot past the end.
+    #[inline]
+    pub fn value(&self, t: f64) -> f64 {
+        let p = (t.max(0.0)) / self.tau;
+        let i = p.floor() as usize;
+        let w = p - i as f64;
+        match (self.knots.get(i), self.knots.get(i + 1)) {
+            (Some(a), Some(b)) => a + w * (b - a),
+            (Some(a), None) => *a,
+            _ => self.knots.last().copied().unwrap_or(0.0),
+        }
+    }
+}
+
+impl<D: Disturbance + ?Sized> Disturbance for &D {
+    fn value(&self, t: f64) -> f64 {
+        (**self).value(t)
+    }
+    fn bound(&self) -> f64 {
+        (**self).bound()
+    }
+}

@@ -1,0 +1,132 @@
+//! Metrics of a run (the paper's Table I and more), computed online from rows so that
+//! sweeps need no trace.
+//!
+//! All integrals use the trapezoid rule on the simulation grid:
+//! int_0^T y dt ~= sum_k (t_{k+1} - t_k) (y_k + y_{k+1}) / 2.
+
+use crate::trace::{Recorder, Row, Trace};
+use serde::{Deserialize, Serialize};
+
+/// The metrics of one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Metrics {
+    /// J_u = int u^2 dt (applied u).
+    #[serde(rename = "J_u")]
+    pub j_u: f64,
+    /// J_peak = max_k |e1(t_k)| / rho(t_k).
+    #[serde(rename = "J_peak")]
+    pub j_peak: f64,
+    /// J_viol = int max(0, |e1| - rho) dt.
+    #[serde(rename = "J_viol")]
+    pub j_viol: f64,
+    /// IAE = int |e1| dt.
+    #[serde(rename = "IAE")]
+    pub iae: f64,
+    /// ISE = int e1^2 dt.
+    #[serde(rename = "ISE")]
+    pub ise: f64,
+    /// max_k |u(t_k)| (applied).
+    pub peak_u: f64,
+    /// Maximal intervals [t0, t1] of grid points with |e1| > rho (t0 the first such grid
+    /// point, t1 the last).
+    pub violation_intervals: Vec<[f64; 2]>,
+    /// First grid time with |s| <= eps (the tube; s is xi for the first-order law), if
+    /// the run reached it.
+    pub reaching_time: Option<f64>,
+    /// Chattering index: total variation sum_k |u_{k+1} - u_k| divided by the run's
+    /// duration (units of u per second).
+    pub chattering: f64,
+    /// Fraction of steps with a saturated command.
+    pub saturated_fraction: f64,
+    /// The duration covered by the rows, s.
+    pub duration: f64,
+}
+
+/// Online accumulator of [`Metrics`]; feed it rows in time order.
+#[derive(Debug, Clone)]
+pub struct MetricsAcc {
+    eps: f64,
+    prev: Option<Row>,
+    first_t: f64,
+    m: Metrics,
+    tv: f64,
+    n: u64,
+    n_sat: u64,
+    open_violation: Option<[f64; 2]>,
+}
+
+impl MetricsAcc {
+    /// An accumulator whose reaching time is measured for the tube |s| <= eps.
+    pub fn new(eps: f64) -> Self {
+        Self {
+            eps,
+            prev: None,
+            first_t: 0.0,
+            m: Metrics::default(),
+            tv: 0.0,
+            n: 0,
+            n_sat: 0,
+            open_violation: None,
+        }
+    }
+
+    /// The metrics of the rows seen so far.
+    pub fn finish(mut self) -> Metrics {
+        if let Some(iv) = self.open_violation.take() {
+            self.m.violation_intervals.push(iv);
+        }
+        let dur = self.m.duration;
+        self.m.chattering = if dur > 0.0 { self.tv / dur } else { 0.0 };
+        self.m.saturated_fraction = if self.n > 0 {
+            self.n_sat as f64 / self.n as f64
+        } else {
+            0.0
+        };
+        self.m
+    }
+}
+
+impl Recorder for MetricsAcc {
+    #[inline]
+    fn record(&mut self, r: &Row) {
+        let m = &mut self.m;
+        let a = r.e1.abs();
+        m.j_peak = m.j_peak.max(a / r.rho);
+        m.peak_u = m.peak_u.max(r.u.abs());
+        if m.reaching_time.is_none() && r.s.abs() <= self.eps {
+            m.reaching_time = Some(r.t);
+        }
+        self.n += 1;
+        self.n_sat += u64::from(r.saturated);
+        if a > r.rho {
+            match &mut self.open_violation {
+                Some(iv) => iv[1] = r.t,
+                None => self.open_violation = Some([r.t, r.t]),
+            }
+        } else if let Some(iv) = self.open_violation.take() {
+            m.violation_intervals.push(iv);
+        }
+        match self.prev {
+            None => self.first_t = r.t,
+            Some(p) => {
+                let h = 0.5 * (r.t - p.t);
+                m.j_u += h * (p.u * p.u + r.u * r.u);
+                m.iae += h * (p.e1.abs() + a);
+                m.ise += h * (p.e1 * p.e1 + r.e1 * r.e1);
+                m.j_viol += h * ((p.e1.abs() - p.rho).max(0.0) + (a - r.rho).max(0.0));
+                self.tv += (r.u - p.u).abs();
+                m.duration = r.t - self.first_t;
+            }
+        }
+        self.prev = Some(*r);
+    }
+}
+
+/// The metrics of a whole trace (the same computation as the online accumulator).
+pub fn metrics(trace: &Trace, eps: f64) -> Metrics {
+    let mut acc = MetricsAcc::new(eps);
+    for r in trace.rows() {
+        acc.record(&r);
+    }
+    acc.finish()
+}

@@ -1,0 +1,108 @@
+//! Plants: x' = f(x) + g(x) u + d (first order) and e1' = e2, e2' = f + g u + d
+//! (second order), behind the small [`Plant`] trait.
+
+use ppsmc_core::ConfigError;
+use ppsmc_core::law::Oscillator;
+
+/// The plant state: `[x, 0]` for first-order plants, `[e1, e2]` for second-order ones.
+pub type State = [f64; 2];
+
+/// The order of a plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Order {
+    /// x' = f(x, t) + g(x, t) u + d.
+    First,
+    /// e1' = e2, e2' = f(e1, e2, t) + g(e1, e2, t) u + d.
+    Second,
+}
+
+/// A plant in input-affine form with a matched disturbance. One required method: the
+/// known model part (f, g) at a state; the dynamics follow from [`Plant::order`].
+/// The controllers are given the same (f, g), so they cancel the model exactly as the
+/// paper's laws do for its oscillator.
+pub trait Plant {
+    /// First or second order.
+    fn order(&self) -> Order;
+    /// The drift f and the input gain g at time t and state x.
+    fn model(&self, t: f64, x: &State) -> (f64, f64);
+    /// The state derivative for input u and disturbance d.
+    #[inline]
+    fn deriv(&self, t: f64, x: &State, u: f64, d: f64) -> State {
+        let (f, g) = self.model(t, x);
+        match self.order() {
+            Order::First => [f + g * u + d, 0.0],
+            Order::Second => [x[1], f + g * u + d],
+        }
+    }
+}
+
+/// The paper's first-order plant x' = u + d (`eq: first order`): f = 0, g = 1.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Integrator1;
+
+impl Plant for Integrator1 {
+    fn order(&self) -> Order {
+        Order::First
+    }
+    #[inline]
+    fn model(&self, _t: f64, _x: &State) -> (f64, f64) {
+        (0.0, 1.0)
+    }
+}
+
+/// The paper's second-order oscillator (`eq:so_sys`):
+/// e2' = -2 zeta wn e2 - wn^2 e1 + u + d.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OscillatorPlant(pub Oscillator<f64>);
+
+impl OscillatorPlant {
+    /// Validates wn > 0 (rad/s) and zeta >= 0.
+    pub fn new(wn: f64, zeta: f64) -> Result<Self, ConfigError> {
+        Ok(Self(Oscillator::new(wn, zeta)?))
+    }
+}
+
+impl Plant for OscillatorPlant {
+    fn order(&self) -> Order {
+        Order::Second
+    }
+    #[inline]
+    fn model(&self, _t: f64, x: &State) -> (f64, f64) {
+        (self.0.f(x[0], x[1]), 1.0)
+    }
+}
+
+/// A plant given by two functions (f, g), of either order: the building block for
+/// user-defined plants (expressions in scenario files, closures in code).
+pub struct FnPlant<F> {
+    order: Order,
+    model: F,
+}
+
+impl<F: Fn(f64, &State) -> (f64, f64)> FnPlant<F> {
+    /// A plant of `order` whose model (f, g) at (t, x) is `model(t, x)`.
+    pub fn new(order: Order, model: F) -> Self {
+        Self { order, model }
+    }
+}
+
+impl<F: Fn(f64, &State) -> (f64, f64)> Plant for FnPlant<F> {
+    fn order(&self) -> Order {
+        self.order
+    }
+    #[inline]
+    fn model(&self, t: f64, x: &State) -> (f64, f64) {
+        (self.model)(t, x)
+    }
+}
+
+impl<P: Plant + ?Sized> Plant for &P {
+    fn order(&self) -> Order {
+        (**self).order()
+    }
+    #[inline]
+    fn model(&self, t: f64, x: &State) -> (f64, f64) {
+        (**self).model(t, x)
+    }
+}

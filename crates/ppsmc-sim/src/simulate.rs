@@ -1,0 +1,406 @@
+//! Fixed-step closed-loop simulation on the grid t_k = k dt.
+//!
+//! N = round(T / dt) steps; t_k is computed as k dt (no drift from summing dt). The
+//! controller is evaluated once per step at t_k and its command is held over
+//! [t_k, t_{k+1}) (zero-order hold); the disturbance is evaluated wherever the
+//! integrator needs it. The physical state is integrated, never only xi.
+
+use crate::disturbance::Disturbance;
+use crate::plant::{Plant, State};
+use crate::trace::{Recorder, Row, Trace};
+use ppsmc_core::law::{Controller, LawState, Measurement};
+use ppsmc_core::ppf::PerformanceFunction;
+use ppsmc_core::{Real, StepError};
+use serde::{Deserialize, Serialize};
+
+/// Fixed-step integration method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Forward Euler (order 1), the paper's default.
+    #[default]
+    Euler,
+    /// Classical Runge-Kutta (order 4) with the input held over the step.
+    Rk4,
+}
+
+impl Integrator {
+    /// The name used in scenario files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Integrator::Euler => "euler",
+            Integrator::Rk4 => "rk4",
+        }
+    }
+}
+
+/// A simulation setting that breaks a rule.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// A value is NaN or infinite.
+    #[error("sim.{field} must be finite, got {value}")]
+    NotFinite {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A value must be > 0.
+    #[error("sim.{field} must be > 0, got {value}")]
+    NotPositive {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// dt > t_end.
+    #[error("sim.dt = {dt} must not exceed sim.t_end = {t_end}")]
+    StepLongerThanHorizon {
+        /// dt.
+        dt: f64,
+        /// t_end.
+        t_end: f64,
+    },
+    /// Too many steps for one run.
+    #[error("sim.t_end / sim.dt = {steps} steps exceeds the limit of {limit}")]
+    TooManySteps {
+        /// Steps asked for.
+        steps: f64,
+        /// The limit.
+        limit: usize,
+    },
+}
+
+/// The simulation horizon and method.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SimConfig {
+    /// Horizon T, s (default 10).
+    pub t_end: f64,
+    /// Step dt, s (default 1e-3).
+    pub dt: f64,
+    /// Integration method (default Euler).
+    pub integrator: Integrator,
+}
+
+impl Default for SimConfig {
+    /// The paper's T = 10 s, dt = 1e-3 s, forward Euler.
+    fn default() -> Self {
+        Self {
+            t_end: 10.0,
+            dt: 1e-3,
+            integrator: Integrator::Euler,
+        }
+    }
+}
+
+/// Upper limit on steps of one run (10^9).
+pub const MAX_STEPS: usize = 1_000_000_000;
+
+impl SimConfig {
+    /// Checks t_end > 0, dt > 0, dt <= t_end, all finite, and at most [`MAX_STEPS`].
+    pub fn validate(&self) -> Result<(), SimError> {
+        for (field, value) in [("t_end", self.t_end), ("dt", self.dt)] {
+            if !value.is_finite() {
+                return Err(SimError::NotFinite { field, value });
+            }
+            if value <= 0.0 {
+                return Err(SimError::NotPositive { field, value });
+            }
+        }
+        if self.dt > self.t_end {
+            return Err(SimError::StepLongerThanHorizon {
+                dt: self.dt,
+                t_end: self.t_end,
+            });
+        }
+        let steps = (self.t_end / self.dt).round();
+        if steps > MAX_STEPS as f64 {
+            return Err(SimError::TooManySteps {
+                steps,
+                limit: MAX_STEPS,
+            });
+        }
+        Ok(())
+    }
+    /// N = round(t_end / dt).
+    pub fn steps(&self) -> usize {
+        (self.t_end / self.dt).round() as usize
+    }
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "reason", rename_all = "snake_case")]
+pub enum Stop {
+    /// The horizon was reached.
+    Horizon,
+    /// The state left the envelope at t and the law needs xi, so it cannot continue.
+    EnvelopeLeft {
+        /// Time, s.
+        t: f64,
+        /// |e1| / rho there.
+        ratio: f64,
+    },
+    /// A state or command value became non-finite at t.
+    NonFinite {
+        /// Time, s.
+        t: f64,
+    },
+    /// |g| fell below the law's tolerance at t.
+    InputGainTooSmall {
+        /// Time, s.
+        t: f64,
+        /// g there.
+        g: f64,
+    },
+}
+
+impl Stop {
+    /// Whether the run covered the whole horizon.
+    pub fn completed(&self) -> bool {
+        matches!(self, Stop::Horizon)
+    }
+    /// A one-line description.
+    pub fn describe(&self) -> String {
+        match self {
+            Stop::Horizon => "horizon reached".into(),
+            Stop::EnvelopeLeft { t, ratio } => format!(
+                "left the envelope at t = {t:.4} s (|e|/rho = {ratio:.4}); the law needs xi and cannot continue"
+            ),
+            Stop::NonFinite { t } => format!("a value became non-finite at t = {t:.4} s"),
+            Stop::InputGainTooSmall { t, g } => {
+                format!("input gain |g| = {g:.3e} too small at t = {t:.4} s")
+            }
+        }
+    }
+    fn from_step(e: StepError, t: f64) -> Self {
+        match e {
+            StepError::OutsideEnvelope { ratio } => Stop::EnvelopeLeft { t, ratio },
+            StepError::InputGainTooSmall { g } => Stop::InputGainTooSmall { t, g },
+            StepError::NonFiniteInput | StepError::NonFiniteOutput => Stop::NonFinite { t },
+        }
+    }
+}
+
+/// A run's trace and why it ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimResult {
+    /// The rows at t_0 .. t_K (K = N when the horizon was reached).
+    pub trace: Trace,
+    /// Why it ended.
+    pub stop: Stop,
+}
+
+#[inline]
+fn finite2(x: &State) -> bool {
+    x[0].is_finite() && x[1].is_finite()
+}
+
+#[inline]
+fn add(x: &State, h: f64, k: &State) -> State {
+    [x[0] + h * k[0], x[1] + h * k[1]]
+}
+
+/// One RK4 step of x' = f(t, x) over [t, t + h].
+#[inline]
+fn rk4<F: Fn(f64, &State) -> State>(t: f64, x: &State, h: f64, f: F) -> State {
+    let k1 = f(t, x);
+    let k2 = f(t + 0.5 * h, &add(x, 0.5 * h, &k1));
+    let k3 = f(t + 0.5 * h, &add(x, 0.5 * h, &k2));
+    let k4 = f(t + h, &add(x, h, &k3));
+    [
+        x[0] + h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        x[1] + h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+    ]
+}
+
+/// Advances the plant by one step with u held, d(t) given at t (used by Euler).
+#[inline]
+pub fn advance<P: Plant, D: Disturbance>(
+    integrator: Integrator,
+    plant: &P,
+    dist: &D,
+    t: f64,
+    x: &State,
+    u: f64,
+    d_t: f64,
+    dt: f64,
+) -> State {
+    match integrator {
+        Integrator::Euler => add(x, dt, &plant.deriv(t, x, u, d_t)),
+        Integrator::Rk4 => rk4(t, x, dt, |tt, xx| plant.deriv(tt, xx, u, dist.value(tt))),
+    }
+}
+
+/// Runs the closed loop from x0 over the horizon, feeding every row to `rec`.
+/// Returns why the run ended; no non-finite value is ever recorded.
+pub fn simulate_into<P, C, D, R>(
+    plant: &P,
+    law: &C,
+    dist: &D,
+    x0: State,
+    cfg: &SimConfig,
+    rec: &mut R,
+) -> Stop
+where
+    P: Plant,
+    C: Controller<f64>,
+    D: Disturbance,
+    R: Recorder,
+{
+    let n = cfg.steps();
+    let dt = cfg.dt;
+    rec.reserve(n + 1);
+    let mut x = x0;
+    if !finite2(&x) {
+        return Stop::NonFinite { t: 0.0 };
+    }
+    let mut st = LawState::default();
+    for k in 0..=n {
+        let t = k as f64 * dt;
+        let (f, g) = plant.model(t, &x);
+        let m = Measurement {
+            t,
+            e1: x[0],
+            e2: x[1],
+            f,
+            g,
+        };
+        let out = match law.step(&mut st, &m) {
+            Ok(o) => o,
+            Err(e) => return Stop::from_step(e, t),
+        };
+        let d = dist.value(t);
+        rec.record(&Row {
+            t,
+            e1: x[0],
+            e2: x[1],
+            u: out.u,
+            u_unsat: out.u_unsat,
+            s: out.s,
+            xi: out.xi,
+            rho: out.rho,
+            gain: out.gain,
+            region: out.region,
+            saturated: out.saturated,
+            d,
+        });
+        if k == n {
+            break;
+        }
+        x = advance(cfg.integrator, plant, dist, t, &x, out.u, d, dt);
+        if !finite2(&x) {
+            return Stop::NonFinite { t: t + dt };
+        }
+    }
+    Stop::Horizon
+}
+
+/// Runs the closed loop and returns the whole trace.
+pub fn simulate<P, C, D>(plant: &P, law: &C, dist: &D, x0: State, cfg: &SimConfig) -> SimResult
+where
+    P: Plant,
+    C: Controller<f64>,
+    D: Disturbance,
+{
+    let mut trace = Trace::default();
+    let stop = simulate_into(plant, law, dist, x0, cfg, &mut trace);
+    SimResult { trace, stop }
+}
+
+/// The `xi_clamped` reading of Table I (PAPER-NOTES item 4): the second-order loop
+/// simulated in the transformed coordinate z = (xi, e2), with
+/// xi' = chi (e2 - rho' erf(xi)) (`eq:xi_dyn sos`), xi clamped to
+/// |xi| <= erfinv(clamp) after every step, and e1 reported as rho erf(xi).
+///
+/// The clamp makes |e1| / rho <= clamp by construction: it hides, rather than prevents,
+/// the violation that the physical state shows. It exists only to show how the paper's
+/// PPF column can arise.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_xi_clamped<P, C, F, D, R>(
+    plant: &P,
+    law: &C,
+    ppf: &F,
+    dist: &D,
+    x0: State,
+    cfg: &SimConfig,
+    clamp: f64,
+    rec: &mut R,
+) -> Stop
+where
+    P: Plant,
+    C: Controller<f64>,
+    F: PerformanceFunction<f64>,
+    D: Disturbance,
+    R: Recorder,
+{
+    use ppsmc_core::transform::{chi, psi, xi_from_x};
+    let n = cfg.steps();
+    let dt = cfg.dt;
+    rec.reserve(n + 1);
+    let xi_max = Real::erf_inv(clamp);
+    let mut z = match xi_from_x(x0[0], ppf.rho(0.0)) {
+        Ok(xi) => [xi.clamp(-xi_max, xi_max), x0[1]],
+        Err(e) => {
+            return Stop::EnvelopeLeft {
+                t: 0.0,
+                ratio: e.ratio,
+            };
+        }
+    };
+    let mut st = LawState::default();
+    let phys = |t: f64, z: &State| [ppf.rho(t) * psi(z[0]), z[1]];
+    for k in 0..=n {
+        let t = k as f64 * dt;
+        let x = phys(t, &z);
+        let (f, g) = plant.model(t, &x);
+        let m = Measurement {
+            t,
+            e1: x[0],
+            e2: x[1],
+            f,
+            g,
+        };
+        let out = match law.step(&mut st, &m) {
+            Ok(o) => o,
+            Err(e) => return Stop::from_step(e, t),
+        };
+        let d = dist.value(t);
+        rec.record(&Row {
+            t,
+            e1: x[0],
+            e2: x[1],
+            u: out.u,
+            u_unsat: out.u_unsat,
+            s: out.s,
+            xi: Some(z[0]),
+            rho: out.rho,
+            gain: out.gain,
+            region: out.region,
+            saturated: out.saturated,
+            d,
+        });
+        if k == n {
+            break;
+        }
+        let u = out.u;
+        let deriv = |tt: f64, zz: &State, dd: f64| {
+            let (rho, rho_dot) = ppf.eval(tt);
+            let xx = phys(tt, zz);
+            let (ff, gg) = plant.model(tt, &xx);
+            [
+                chi(zz[0], rho) * (zz[1] - rho_dot * psi(zz[0])),
+                ff + gg * u + dd,
+            ]
+        };
+        z = match cfg.integrator {
+            Integrator::Euler => add(&z, dt, &deriv(t, &z, d)),
+            Integrator::Rk4 => rk4(t, &z, dt, |tt, zz| deriv(tt, zz, dist.value(tt))),
+        };
+        z[0] = z[0].clamp(-xi_max, xi_max);
+        if !finite2(&z) {
+            return Stop::NonFinite { t: t + dt };
+        }
+    }
+    Stop::Horizon
+}

@@ -1,0 +1,220 @@
+//! Simulation records: one [`Row`] per grid point, collected by a [`Recorder`] (a full
+//! [`Trace`], or only running metrics for sweeps).
+
+use ppsmc_core::gain::Region;
+
+/// One grid point t_k of a run: the state, the command held over [t_k, t_k + dt) and the
+/// controller's diagnostics.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Row {
+    /// t_k = k dt, s.
+    pub t: f64,
+    /// x (first order) or e1.
+    pub e1: f64,
+    /// e2 (0 for first-order plants).
+    pub e2: f64,
+    /// The command applied.
+    pub u: f64,
+    /// The command before saturation.
+    pub u_unsat: f64,
+    /// The sliding variable (xi for the first-order law, s otherwise).
+    pub s: f64,
+    /// xi when the law computed it.
+    pub xi: Option<f64>,
+    /// rho(t_k).
+    pub rho: f64,
+    /// G_hyb.
+    pub gain: f64,
+    /// Gain region.
+    pub region: Region,
+    /// Whether the command was saturated.
+    pub saturated: bool,
+    /// d(t_k).
+    pub d: f64,
+}
+
+/// Something that takes the rows of a run in time order.
+pub trait Recorder {
+    /// Takes one row.
+    fn record(&mut self, row: &Row);
+    /// Reserves room for `n` rows (a hint; the default does nothing).
+    fn reserve(&mut self, _n: usize) {}
+}
+
+impl<A: Recorder, B: Recorder> Recorder for (A, B) {
+    #[inline]
+    fn record(&mut self, row: &Row) {
+        self.0.record(row);
+        self.1.record(row);
+    }
+    fn reserve(&mut self, n: usize) {
+        self.0.reserve(n);
+        self.1.reserve(n);
+    }
+}
+
+impl<R: Recorder + ?Sized> Recorder for &mut R {
+    #[inline]
+    fn record(&mut self, row: &Row) {
+        (**self).record(row);
+    }
+    fn reserve(&mut self, n: usize) {
+        (**self).reserve(n);
+    }
+}
+
+/// Records nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Discard;
+
+impl Recorder for Discard {
+    #[inline]
+    fn record(&mut self, _row: &Row) {}
+}
+
+/// A whole run as flat columns, one entry per grid point.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trace {
+    /// t_k, s.
+    pub t: Vec<f64>,
+    /// x or e1.
+    pub e1: Vec<f64>,
+    /// e2.
+    pub e2: Vec<f64>,
+    /// u applied.
+    pub u: Vec<f64>,
+    /// u before saturation.
+    pub u_unsat: Vec<f64>,
+    /// Sliding variable (xi or s).
+    pub s: Vec<f64>,
+    /// xi where computed.
+    pub xi: Vec<Option<f64>>,
+    /// rho(t).
+    pub rho: Vec<f64>,
+    /// G_hyb.
+    pub gain: Vec<f64>,
+    /// Gain region (0 inner, 1 outer).
+    pub region: Vec<u8>,
+    /// Saturated flag.
+    pub saturated: Vec<bool>,
+    /// d(t).
+    pub d: Vec<f64>,
+}
+
+impl Trace {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    /// Whether the trace has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+    /// Row k, if present.
+    pub fn row(&self, k: usize) -> Option<Row> {
+        Some(Row {
+            t: *self.t.get(k)?,
+            e1: *self.e1.get(k)?,
+            e2: *self.e2.get(k)?,
+            u: *self.u.get(k)?,
+            u_unsat: *self.u_unsat.get(k)?,
+            s: *self.s.get(k)?,
+            xi: *self.xi.get(k)?,
+            rho: *self.rho.get(k)?,
+            gain: *self.gain.get(k)?,
+            region: if *self.region.get(k)? == 0 {
+                Region::Inner
+            } else {
+                Region::Outer
+            },
+            saturated: *self.saturated.get(k)?,
+            d: *self.d.get(k)?,
+        })
+    }
+    /// All rows in order.
+    pub fn rows(&self) -> impl Iterator<Item = Row> + '_ {
+        (0..self.len()).filter_map(|k| self.row(k))
+    }
+    /// |e1| / rho per row.
+    pub fn normalized(&self) -> Vec<f64> {
+        self.e1
+            .iter()
+            .zip(&self.rho)
+            .map(|(e, r)| e.abs() / r)
+            .collect()
+    }
+    /// The column names of [`Trace::write_csv`].
+    pub const CSV_HEADER: [&'static str; 13] = [
+        "t",
+        "e1",
+        "e2",
+        "u",
+        "u_unsat",
+        "s",
+        "xi",
+        "rho",
+        "e1_over_rho",
+        "gain",
+        "region",
+        "saturated",
+        "d",
+    ];
+    /// Writes the trace as CSV (header row, one row per step; xi is empty where the law
+    /// did not compute it). Values are printed with Rust's shortest round-trip format.
+    pub fn write_csv<W: std::io::Write>(&self, mut w: W) -> std::io::Result<()> {
+        writeln!(w, "{}", Self::CSV_HEADER.join(","))?;
+        for r in self.rows() {
+            let xi = r.xi.map(|v| v.to_string()).unwrap_or_default();
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                r.t,
+                r.e1,
+                r.e2,
+                r.u,
+                r.u_unsat,
+                r.s,
+                xi,
+                r.rho,
+                r.e1.abs() / r.rho,
+                r.gain,
+                r.region.code(),
+                u8::from(r.saturated),
+                r.d
+            )?;
+        }
+        Ok(())
+    }
+}
+
+impl Recorder for Trace {
+    #[inline]
+    fn record(&mut self, r: &Row) {
+        self.t.push(r.t);
+        self.e1.push(r.e1);
+        self.e2.push(r.e2);
+        self.u.push(r.u);
+        self.u_unsat.push(r.u_unsat);
+        self.s.push(r.s);
+        self.xi.push(r.xi);
+        self.rho.push(r.rho);
+        self.gain.push(r.gain);
+        self.region.push(r.region.code());
+        self.saturated.push(r.saturated);
+        self.d.push(r.d);
+    }
+    fn reserve(&mut self, n: usize) {
+        self.t.reserve(n);
+        self.e1.reserve(n);
+        self.e2.reserve(n);
+        self.u.reserve(n);
+        self.u_unsat.reserve(n);
+        self.s.reserve(n);
+        self.xi.reserve(n);
+        self.rho.reserve(n);
+        self.gain.reserve(n);
+        self.region.reserve(n);
+        self.saturated.reserve(n);
+        self.d.reserve(n);
+    }
+}
