@@ -1,0 +1,131 @@
+//! Plants given as expressions in a scenario file (parsed once with `exmex`, evaluated
+//! per step without allocation).
+
+use exmex::prelude::*;
+use indexmap::IndexMap;
+use ppsmc_sim::plant::{Order, Plant, State};
+
+/// The most variables (state, t and parameters) one expression may use.
+const MAX_VARS: usize = 16;
+
+#[derive(Debug, Clone, Copy)]
+enum Source {
+    X0,
+    X1,
+    T,
+    Param(f64),
+}
+
+/// One parsed expression with the source of each of its variables.
+#[derive(Debug, Clone)]
+struct Compiled {
+    expr: FlatEx<f64>,
+    sources: Vec<Source>,
+}
+
+impl Compiled {
+    fn new(
+        text: &str,
+        key: &str,
+        order: Order,
+        params: &IndexMap<String, f64>,
+    ) -> Result<Self, (String, String)> {
+        let expr = exmex::parse::<f64>(text).map_err(|e| {
+            (
+                key.to_string(),
+                format!("cannot parse expression `{text}`: {e}"),
+            )
+        })?;
+        let state_names: &[&str] = match order {
+            Order::First => &["x"],
+            Order::Second => &["e1", "e2"],
+        };
+        let mut sources = Vec::new();
+        for name in expr.var_names() {
+            let src = match (order, name.as_str()) {
+                (Order::First, "x") | (Order::Second, "e1") => Source::X0,
+                (Order::Second, "e2") => Source::X1,
+                (_, "t") => Source::T,
+                _ => match params.get(name) {
+                    Some(v) if v.is_finite() => Source::Param(*v),
+                    Some(_) => {
+                        return Err((
+                            format!("plant.params.{name}"),
+                            format!("parameter {name} must be finite"),
+                        ));
+                    }
+                    None => {
+                        return Err((
+                            key.to_string(),
+                            format!(
+                                "unknown variable `{name}` in `{text}`; use {}, t, or a name from [plant.params]",
+                                state_names.join(", ")
+                            ),
+                        ));
+                    }
+                },
+            };
+            sources.push(src);
+        }
+        if sources.len() > MAX_VARS {
+            return Err((
+                key.to_string(),
+                format!("at most {MAX_VARS} variables per expression"),
+            ));
+        }
+        Ok(Self { expr, sources })
+    }
+
+    #[inline]
+    fn eval(&self, t: f64, x: &State) -> f64 {
+        let mut vals = [0.0; MAX_VARS];
+        for (v, s) in vals.iter_mut().zip(&self.sources) {
+            *v = match s {
+                Source::X0 => x[0],
+                Source::X1 => x[1],
+                Source::T => t,
+                Source::Param(p) => *p,
+            };
+        }
+        let n = self.sources.len();
+        // A failed evaluation becomes NaN, which the simulator reports as non-finite.
+        self.expr
+            .eval(vals.get(..n).unwrap_or(&[]))
+            .unwrap_or(f64::NAN)
+    }
+}
+
+/// A plant whose model f and input gain g are expressions.
+#[derive(Debug, Clone)]
+pub struct ExprPlant {
+    order: Order,
+    f: Compiled,
+    g: Compiled,
+}
+
+impl ExprPlant {
+    /// Parses f and g. Variables: `x` (first order) or `e1`, `e2` (second order), `t`,
+    /// and the names in `params`.
+    pub fn new(
+        order: Order,
+        f: &str,
+        g: &str,
+        params: &IndexMap<String, f64>,
+    ) -> Result<Self, (String, String)> {
+        Ok(Self {
+            order,
+            f: Compiled::new(f, "plant.f", order, params)?,
+            g: Compiled::new(g, "plant.g", order, params)?,
+        })
+    }
+}
+
+impl Plant for ExprPlant {
+    fn order(&self) -> Order {
+        self.order
+    }
+    #[inline]
+    fn model(&self, t: f64, x: &State) -> (f64, f64) {
+        (self.f.eval(t, x), self.g.eval(t, x))
+    }
+}

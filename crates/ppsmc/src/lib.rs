@@ -1,0 +1,10 @@
+//! `ppsmc`: reproduce, check, tune, run, sweep and bench prescribed-performance
+//! sliding-mode controllers. The binary is a thin wrapper around [`cli::run`].
+
+pub mod cli;
+pub mod expr;
+pub mod output;
+#[path = "plots_stub.rs"]
+pub mod plots;
+pub mod reproduce;
+pub mod scenario;
