@@ -15,7 +15,7 @@
 //!
 //! ```
 //! use ppsmc_core::prelude::*;
-//! let ppf = ExpPpf::new(ExpPpfConfig { rho0: 2.5, rho_inf: 0.35, lambda: 1.4 })?;
+//! let ppf = ExpPpf::new(ExpPpfConfig { rho0: 2.5_f64, rho_inf: 0.35, lambda: 1.4 })?;
 //! let gain = HybridGainConfig {
 //!     k0: 0.8, k1: 1.6, gamma: 0.7, eps0: 0.3, eps: 0.01,
 //!     inner: InnerLaw::Gaussian { lambda: 0.9 },
@@ -37,6 +37,9 @@
         clippy::indexing_slicing
     )
 )]
+// `!(v > 0)` is the crate's deliberate NaN-rejecting test (NaN fails every comparison,
+// so the negated form sends it down the error path); `partial_cmp` would only obscure it.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod error;
 pub mod gain;
