@@ -215,6 +215,7 @@ fn rk4<F: Fn(f64, &State) -> State>(t: f64, x: &State, h: f64, f: F) -> State {
 }
 
 /// Advances the plant by one step with u held, d(t) given at t (used by Euler).
+#[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn advance<P: Plant, D: Disturbance>(
     integrator: Integrator,

@@ -4,7 +4,6 @@
 pub mod cli;
 pub mod expr;
 pub mod output;
-#[path = "plots_stub.rs"]
 pub mod plots;
 pub mod reproduce;
 pub mod scenario;
