@@ -42,11 +42,19 @@ fn final_error(integrator: Integrator, dt: f64) -> f64 {
         dt,
         integrator,
     };
-    let run = simulate(&plant, &ConstU(0.0), &Signal::Constant(0.0), [2.0, -0.3], &cfg);
+    let run = simulate(
+        &plant,
+        &ConstU(0.0),
+        &Signal::Constant(0.0),
+        [2.0, -0.3],
+        &cfg,
+    );
     assert!(run.stop.completed());
     let k = run.trace.len() - 1;
     let (e1, e2) = free_oscillator(run.trace.t[k], 2.0, 0.15, 2.0, -0.3);
-    (run.trace.e1[k] - e1).abs().max((run.trace.e2[k] - e2).abs())
+    (run.trace.e1[k] - e1)
+        .abs()
+        .max((run.trace.e2[k] - e2).abs())
 }
 
 #[test]
@@ -72,7 +80,13 @@ fn first_order_plant_with_constant_input_is_a_ramp() {
     };
     for integrator in [Integrator::Euler, Integrator::Rk4] {
         let cfg = SimConfig { integrator, ..cfg };
-        let run = simulate(&Integrator1, &ConstU(0.7), &Signal::Constant(0.1), [0.5, 0.0], &cfg);
+        let run = simulate(
+            &Integrator1,
+            &ConstU(0.7),
+            &Signal::Constant(0.1),
+            [0.5, 0.0],
+            &cfg,
+        );
         assert_eq!(run.trace.len(), 2001);
         for (t, x) in run.trace.t.iter().zip(&run.trace.e1) {
             assert!((x - (0.5 + 0.8 * t)).abs() < 1e-12, "x({t}) = {x}");
@@ -87,7 +101,13 @@ fn grid_times_are_k_dt_without_drift() {
         dt: 1e-3,
         integrator: Integrator::Euler,
     };
-    let run = simulate(&Integrator1, &ConstU(0.0), &Signal::Constant(0.0), [0.0, 0.0], &cfg);
+    let run = simulate(
+        &Integrator1,
+        &ConstU(0.0),
+        &Signal::Constant(0.0),
+        [0.0, 0.0],
+        &cfg,
+    );
     assert_eq!(run.trace.len(), 10_001);
     assert_eq!(run.trace.t[10_000], 10.0);
     assert_eq!(run.trace.t[1234], 1234.0 * 1e-3);
@@ -153,7 +173,10 @@ fn euler_and_rk4_agree_on_paper_metrics_and_the_gap_shrinks_tenfold_with_dt() {
                 r[i],
                 rf[i]
             );
-            eprintln!("{kind:?} metric {i}: euler {:.5} rk4 {:.5} gap {gap:.2e} gap/10 {gap_f:.2e}", e[i], r[i]);
+            eprintln!(
+                "{kind:?} metric {i}: euler {:.5} rk4 {:.5} gap {gap:.2e} gap/10 {gap_f:.2e}",
+                e[i], r[i]
+            );
             if gap > 1e-4 {
                 let ratio = gap / gap_f.max(1e-300);
                 assert!(

@@ -48,13 +48,20 @@ fn ramp_with_a_known_violation() {
     assert!((m.iae - 2.0).abs() < 1e-12);
     assert!((m.j_viol - 0.5).abs() < 1e-12, "J_viol {}", m.j_viol);
     // int t^2 = 8/3; the trapezoid rule adds (b - a) h^2 f'' / 12 = h^2 / 3.
-    assert!((m.ise - (8.0 / 3.0 + h * h / 3.0)).abs() < 1e-12, "ISE {}", m.ise);
+    assert!(
+        (m.ise - (8.0 / 3.0 + h * h / 3.0)).abs() < 1e-12,
+        "ISE {}",
+        m.ise
+    );
     // int (2t)^2 = 32/3, trapezoid error 4 h^2 / 3.
     assert!((m.j_u - (32.0 / 3.0 + 4.0 * h * h / 3.0)).abs() < 1e-10);
     assert!((m.j_peak - 2.0).abs() < 1e-12);
     assert_eq!(m.violation_intervals.len(), 1);
     let [a, b] = m.violation_intervals[0];
-    assert!((a - 1.01).abs() < 1e-12 && (b - 2.0).abs() < 1e-12, "[{a}, {b}]");
+    assert!(
+        (a - 1.01).abs() < 1e-12 && (b - 2.0).abs() < 1e-12,
+        "[{a}, {b}]"
+    );
     // |s| = t <= 0.05 at t = 0.
     assert_eq!(m.reaching_time, Some(0.0));
     // Total variation of u = 2 t over [0, 2] is 4; divided by T = 2.
@@ -67,7 +74,11 @@ fn two_separate_violations_and_chattering() {
     let tr = trace_of(100, 0.01, |t| {
         let inside = (0.195..0.305).contains(&t) || (0.595..0.705).contains(&t);
         let k = (t / 0.01).round() as i64;
-        (if inside { 1.5 } else { 0.0 }, 1.0, if k % 2 == 0 { 1.0 } else { -1.0 })
+        (
+            if inside { 1.5 } else { 0.0 },
+            1.0,
+            if k % 2 == 0 { 1.0 } else { -1.0 },
+        )
     });
     let m = metrics(&tr, 0.1);
     assert_eq!(m.violation_intervals.len(), 2);

@@ -18,10 +18,92 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Evaluate every sufficient condition and bound of the paper's theory for a
+    /// scenario, next to a simulation of it. Exit code 0 when every condition holds, 1
+    /// when one fails (or a bound is broken by the simulation), 2 for invalid input.
+    Check {
+        /// Scenario: a built-in name (paper-first-order, paper-second-order,
+        /// paper-second-order-certified) or the path of a scenario TOML file.
+        scenario: String,
+        /// Print the report as JSON: {"conditions": [...], "bounds": [...], "runs": [...]}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Find gains that satisfy the theory's conditions and keep the envelope in
+    /// simulation (J_viol = 0) at |u| <= u_max, minimising IAE or J_u; print the design,
+    /// its conditions, metrics and robustness, and write it as a scenario file.
+    Tune {
+        /// Scenario: a built-in name (e.g. paper-second-order) or a scenario TOML file;
+        /// its plant, PPF, disturbance and first PPF-aware controller are the template.
+        scenario: String,
+        /// What to minimise: iae (int |e1| dt) or ju (int u^2 dt), summed over the
+        /// scenario's initial conditions.
+        #[arg(long, value_enum, default_value_t = crate::tune::Objective::Iae)]
+        objective: crate::tune::Objective,
+        /// Actuator limit |u| <= U_MAX (default: the template controller's u_max).
+        #[arg(long, value_name = "U_MAX")]
+        u_max: Option<f64>,
+        /// Write the tuned scenario (one controller, `certified`) to this TOML file.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+        /// Search effort: quick (seconds in debug builds), normal, or thorough.
+        #[arg(long, value_enum, default_value_t = crate::tune::Budget::Normal)]
+        budget: crate::tune::Budget,
+        /// Runs of the robustness check of the chosen design (0: skip it).
+        #[arg(long, default_value_t = 1000)]
+        robust_runs: usize,
+        /// Seed of the search and the robustness checks (same seed, same result).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Accept designs whose nominal command saturates at u_max (by default the
+        /// nominal runs must never ask for more than u_max).
+        #[arg(long)]
+        allow_saturation: bool,
+    },
     /// Run the paper's experiments (Fig. 1, Fig. 2, Table I) and write a report.
     Reproduce {
         /// Output folder.
         #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
+    /// Run every controller of a scenario on every feasible initial condition and
+    /// compare them (metrics.json, trace_NAME.csv, figure.png/.svg, a table).
+    Run {
+        /// Scenario file, or a built-in name (paper-first-order, paper-second-order,
+        /// paper-second-order-certified).
+        scenario: String,
+        /// Output folder [default: results/<scenario name>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run a parameter grid and/or Monte Carlo sweep of one controller (runs.csv,
+    /// summary.json, sweep.json, summary.png/.svg).
+    Sweep {
+        /// Sweep file (TOML: base, controller, [grid], [monte_carlo], [plot]).
+        file: PathBuf,
+        /// Output folder [default: results/<sweep name>, or
+        /// results/<sweep name>/shard-K-of-N with --shard].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only the runs i with i % N == K (0 <= K < N), for a cluster's job array;
+        /// join the shard folders with `ppsmc merge`.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<crate::sweep::Shard>,
+        /// Worker threads [default: one per core]. The results do not depend on it.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+        threads: Option<u16>,
+        /// Never show the progress bar (it is shown only when stderr is a terminal).
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Join the shard folders of one sweep into the runs.csv, summary.json and figure
+    /// that the unsharded sweep gives.
+    Merge {
+        /// The shard folders (each with sweep.json and runs.csv), all N of them.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
         out: PathBuf,
     },
 }
@@ -50,8 +132,52 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 /// Runs a parsed command line; the error carries the exit code.
 pub fn run(cli: Cli) -> Result<u8, Failure> {
     match cli.command {
+        Command::Check { scenario, json } => crate::check::run(&scenario, json),
+        Command::Tune {
+            scenario,
+            objective,
+            u_max,
+            out,
+            budget,
+            robust_runs,
+            seed,
+            allow_saturation,
+        } => {
+            let mut o = crate::tune::TuneOptions::with_budget(budget, objective);
+            o.u_max = u_max;
+            o.robust_runs = robust_runs;
+            o.seed = seed;
+            o.allow_saturation = allow_saturation;
+            crate::tune::run(&scenario, &o, out.as_deref())
+        }
         Command::Reproduce { out } => {
             reproduce::run(&out)?;
+            Ok(0)
+        }
+        Command::Run { scenario, out } => {
+            crate::run_cmd::run(&scenario, out.as_deref())?;
+            Ok(0)
+        }
+        Command::Sweep {
+            file,
+            out,
+            shard,
+            threads,
+            quiet,
+        } => {
+            let opts = crate::sweep::SweepOptions {
+                out,
+                shard,
+                threads: threads.map(usize::from),
+                quiet,
+            };
+            let r = crate::sweep::run(&file, &opts)?;
+            crate::sweep::print_report(&r.summary, &r.out, Some((r.runs, r.seconds, r.threads)));
+            Ok(0)
+        }
+        Command::Merge { dirs, out } => {
+            let s = crate::sweep::merge(&dirs, &out)?;
+            crate::sweep::print_report(&s, &out, None);
             Ok(0)
         }
     }

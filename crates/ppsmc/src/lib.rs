@@ -1,9 +1,13 @@
 //! `ppsmc`: reproduce, check, tune, run, sweep and bench prescribed-performance
 //! sliding-mode controllers. The binary is a thin wrapper around [`cli::run`].
 
+pub mod check;
 pub mod cli;
 pub mod expr;
 pub mod output;
 pub mod plots;
 pub mod reproduce;
+pub mod run_cmd;
 pub mod scenario;
+pub mod sweep;
+pub mod tune;

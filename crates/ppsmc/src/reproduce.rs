@@ -21,6 +21,10 @@ pub const PAPER_PPF: [f64; 5] = [32.559, 0.999, 0.0, 2.559, 2.733];
 pub const PAPER_U_MAX: f64 = 6.097;
 /// The paper's gain column (%), for J_u, IAE, ISE.
 pub const PAPER_GAIN: [Option<f64>; 5] = [Some(9.4), None, None, Some(9.3), Some(12.0)];
+/// Monte Carlo runs of the certified design's robustness check.
+pub const ROBUSTNESS_RUNS: usize = 1000;
+/// Seed of the robustness check.
+pub const ROBUSTNESS_SEED: u64 = 1;
 const NAMES: [&str; 5] = ["J_u", "J_peak", "J_viol", "IAE", "ISE"];
 
 /// Table I metrics as JSON.
@@ -213,6 +217,7 @@ pub fn run(out: &Path) -> Result<()> {
         .first()
         .ok_or_else(|| anyhow!("certified scenario has no controller"))?;
     let certified = cert.run(cdef, first_x0(&cert)?)?;
+    let robust = crate::tune::robustness(&cert, cdef, ROBUSTNESS_RUNS, ROBUSTNESS_SEED);
 
     let readings = [
         Reading {
@@ -232,9 +237,10 @@ pub fn run(out: &Path) -> Result<()> {
         Reading {
             name: "certified",
             description: format!(
-                "The tuned barrier-surface PPF-aware design (scenarios/paper-second-order-certified.toml: law {}, c = {}, |u| <= {}) on the paper's plant, PPF and disturbance, physical state integrated, against the same non-PPF baseline.",
+                "The tuned PPF-aware design (scenarios/paper-second-order-certified.toml, written by `ppsmc tune paper-second-order`) on the paper's plant, PPF and disturbance, physical state integrated, against the same non-PPF baseline. Gains: law {}, c = {}, {}, |u| <= {}.",
                 cdef.spec.law.kind().name(),
                 cdef.spec.c.unwrap_or(f64::NAN),
+                gains_text(&cdef.spec.gain),
                 cdef.spec.u_max.map(|u| u.to_string()).unwrap_or("none".into())
             ),
             non_ppf: non.metrics.clone(),
@@ -250,6 +256,13 @@ pub fn run(out: &Path) -> Result<()> {
         md.push_str(&table_md(r));
         print_table(r);
     }
+    let robust_text = crate::tune::robustness_text(&robust);
+    let _ = writeln!(
+        md,
+        "### Robustness of the `certified` design\n\n```\n{}```\n",
+        robust_text
+    );
+    println!("\nCertified design, {robust_text}");
     write_atomic(&out.join("table1.md"), md.as_bytes())?;
     let paper_m = |v: [f64; 5]| serde_json::json!({"J_u": v[0], "J_peak": v[1], "J_viol": v[2], "IAE": v[3], "ISE": v[4]});
     let json = serde_json::json!({
@@ -260,6 +273,8 @@ pub fn run(out: &Path) -> Result<()> {
             "non_ppf": MetricsJson::from(&r.non_ppf),
             "ppf": MetricsJson::from(&r.ppf),
         })).collect::<Vec<_>>(),
+        "certified_gains": &cdef.spec,
+        "certified_robustness": &robust,
     });
     write_json(&out.join("table1.json"), &json)?;
 
@@ -555,4 +570,23 @@ fn tube_escape(trace: &Trace, eps: f64) -> Option<(f64, f64)> {
     let k = rest.iter().position(|s| s.abs() > eps)?;
     let mx = rest.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
     trace.t.get(first + k).map(|t| (*t, mx))
+}
+
+fn gains_text(g: &crate::scenario::GainSpec) -> String {
+    let k0 = match g.k0 {
+        crate::scenario::K0Spec::Value(v) => format!("k0 = {v}"),
+        crate::scenario::K0Spec::Guideline { guideline } => format!("k0 = {guideline} x guideline"),
+    };
+    let inner = match g.inner {
+        crate::scenario::InnerSpec::Gaussian { lambda } => {
+            format!("Gaussian inner gain Lambda = {lambda}")
+        }
+        crate::scenario::InnerSpec::MixedPower { a, b, alpha } => {
+            format!("mixed-power inner gain a = {a}, b = {b}, alpha = {alpha}")
+        }
+    };
+    format!(
+        "{k0}, k1 = {}, gamma = {}, eps0 = {}, eps = {}, {inner}",
+        g.k1, g.gamma, g.eps0, g.eps
+    )
 }

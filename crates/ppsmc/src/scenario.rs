@@ -75,6 +75,10 @@ pub enum PlantSpec {
         /// Named constants usable in f and g.
         #[serde(default)]
         params: IndexMap<String, f64>,
+        /// Tolerance on the input gain: a run stops (`input_gain_too_small`) at the
+        /// first step where |g| < g_min (default 1e-6).
+        #[serde(default = "default_g_min")]
+        g_min: f64,
     },
     /// e1' = e2, e2' = f(e1, e2, t) + g(e1, e2, t) u + d, expressions in `e1`, `e2`, `t`.
     SecondOrder {
@@ -86,11 +90,33 @@ pub enum PlantSpec {
         /// Named constants usable in f and g.
         #[serde(default)]
         params: IndexMap<String, f64>,
+        /// Tolerance on the input gain: a run stops (`input_gain_too_small`) at the
+        /// first step where |g| < g_min (default 1e-6).
+        #[serde(default = "default_g_min")]
+        g_min: f64,
     },
 }
 
 fn one() -> String {
     "1".into()
+}
+
+fn default_g_min() -> f64 {
+    1e-6
+}
+
+/// |g| tolerance of the built-in plants (whose g is 1): the core's default.
+const BUILTIN_G_MIN: f64 = 1e-9;
+
+impl PlantSpec {
+    /// The |g| tolerance below which a run stops (`plant.g_min`; 1e-9 for the built-in
+    /// plants, whose g is 1).
+    pub fn g_min(&self) -> f64 {
+        match self {
+            PlantSpec::FirstOrder { g_min, .. } | PlantSpec::SecondOrder { g_min, .. } => *g_min,
+            PlantSpec::Integrator | PlantSpec::Oscillator { .. } => BUILTIN_G_MIN,
+        }
+    }
 }
 
 /// A disturbance signal.
@@ -259,7 +285,7 @@ pub struct GainSpec {
 
 /// k0 as a number or from the guideline.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "a number, or { guideline = m } for k0 = m dbar")]
 pub enum K0Spec {
     /// A number.
     Value(f64),
@@ -398,36 +424,213 @@ pub struct Scenario {
     pub controllers: Vec<ControllerDef>,
 }
 
-/// Where a key path sits in the document (1-based line), if it can be found.
+/// Where a key path sits in the document (1-based line), if it can be found. Parts are
+/// separated by `.`; a number indexes an array (`initial.1`, `disturbance.parts.0`).
 pub fn line_of(text: &str, path: &str) -> Option<usize> {
+    let parts: Vec<&str> = path.split('.').collect();
+    line_of_parts(text, &parts)
+}
+
+/// [`line_of`] for a path given as its parts (for keys that contain dots themselves,
+/// such as a sweep's `grid."controllers.ppf.c"`). The deepest part found gives the line.
+pub fn line_of_parts(text: &str, parts: &[&str]) -> Option<usize> {
     use toml::de::{DeTable, DeValue};
     let doc = DeTable::parse(text).ok()?;
-    let mut table = doc.get_ref();
+    let mut cur: Option<&DeValue<'_>> = None;
     let mut span = None;
-    let parts: Vec<&str> = path.split('.').collect();
-    for (i, p) in parts.iter().enumerate() {
-        let (_, v) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *p)?;
+    for p in parts {
+        let found = match cur {
+            None => doc
+                .get_ref()
+                .iter()
+                .find(|(k, _)| k.get_ref().as_ref() == *p)
+                .map(|(_, v)| v),
+            Some(DeValue::Table(t)) => t
+                .iter()
+                .find(|(k, _)| k.get_ref().as_ref() == *p)
+                .map(|(_, v)| v),
+            Some(DeValue::Array(a)) => p.parse::<usize>().ok().and_then(|i| a.get(i)),
+            Some(_) => None,
+        };
+        let Some(v) = found else { break };
         span = Some(v.span());
-        match v.get_ref() {
-            DeValue::Table(t) => table = t,
-            _ if i + 1 < parts.len() => break,
-            _ => {}
-        }
+        cur = Some(v.get_ref());
     }
     let start = span?.start;
     Some(text.get(..start)?.matches('\n').count() + 1)
+}
+
+/// The key path of the deepest key or value whose span contains byte `offset` (array
+/// elements by index), e.g. `controllers.ppf.gain.gama` for an unknown-field error.
+pub fn path_at(text: &str, offset: usize) -> Option<String> {
+    use toml::de::{DeTable, DeValue};
+    // A `[header]` table's span covers only its header, so tables are searched whether
+    // or not their own span contains the offset.
+    fn find(v: &DeValue<'_>, offset: usize) -> Option<Vec<String>> {
+        match v {
+            DeValue::Table(t) => t.iter().find_map(|(k, v)| {
+                let key = || k.get_ref().to_string();
+                if k.span().contains(&offset) {
+                    return Some(vec![key()]);
+                }
+                if let Some(mut p) = find(v.get_ref(), offset) {
+                    p.insert(0, key());
+                    return Some(p);
+                }
+                v.span().contains(&offset).then(|| vec![key()])
+            }),
+            DeValue::Array(a) => a.iter().enumerate().find_map(|(i, v)| {
+                if let Some(mut p) = find(v.get_ref(), offset) {
+                    p.insert(0, i.to_string());
+                    return Some(p);
+                }
+                v.span().contains(&offset).then(|| vec![i.to_string()])
+            }),
+            _ => None,
+        }
+    }
+    let doc = DeTable::parse(text).ok()?;
+    let path = find(&DeValue::Table(doc.into_inner()), offset)?;
+    Some(path.join("."))
+}
+
+/// The key path and line of a TOML deserialization error.
+///
+/// Errors inside internally tagged tables (`kind = ...`: plant, disturbance, sign, inner
+/// gain) carry the span of the whole table; the offending key is then found from the
+/// message: the field named by `unknown field` / `missing field`, or the value named by
+/// `invalid type` / `invalid value`.
+pub fn locate_error(text: &str, e: &toml::de::Error) -> (Option<String>, Option<usize>) {
+    use toml::de::{DeTable, DeValue};
+    let line_at = |off: usize| text.get(..off).map(|pre| pre.matches('\n').count() + 1);
+    let Some(span) = e.span() else {
+        return (None, None);
+    };
+    let mut key = path_at(text, span.start);
+    let mut line = line_at(span.start);
+    let msg = e.message();
+    let quoted = |m: &str| m.split('`').nth(1).map(str::to_string);
+    // What the message names: a field, or the unexpected value as serde prints it.
+    enum Want {
+        Field(String),
+        Value(String),
+    }
+    if msg.starts_with("missing field")
+        && let Some(field) = quoted(msg)
+    {
+        let key = Some(match key {
+            Some(k) => format!("{k}.{field}"),
+            None => field,
+        });
+        return (key, line);
+    }
+    let want = if msg.starts_with("unknown field") {
+        quoted(msg).map(Want::Field)
+    } else if let Some(rest) = msg
+        .strip_prefix("invalid type: ")
+        .or_else(|| msg.strip_prefix("invalid value: "))
+    {
+        let found = rest.split(", expected").next().unwrap_or("");
+        found
+            .strip_prefix("string \"")
+            .and_then(|v| v.strip_suffix('"'))
+            .map(|v| Want::Value(format!("s:{v}")))
+            .or_else(|| quoted(found).map(|v| Want::Value(format!("n:{v}"))))
+    } else {
+        None
+    };
+    let (Some(want), Some(path)) = (want, key.clone()) else {
+        return (key, line);
+    };
+    let Ok(doc) = DeTable::parse(text) else {
+        return (key, line);
+    };
+    // The table the error points at.
+    let mut cur = DeValue::Table(doc.into_inner());
+    for p in path.split('.') {
+        let next = match &cur {
+            DeValue::Table(t) => t
+                .iter()
+                .find(|(k, _)| k.get_ref().as_ref() == p)
+                .map(|(_, v)| v.get_ref().clone()),
+            DeValue::Array(a) => p
+                .parse::<usize>()
+                .ok()
+                .and_then(|i| a.get(i))
+                .map(|v| v.get_ref().clone()),
+            _ => None,
+        };
+        match next {
+            Some(v) => cur = v,
+            None => return (key, line),
+        }
+    }
+    fn matches(v: &DeValue<'_>, want: &str) -> bool {
+        match v {
+            DeValue::String(s) => want.strip_prefix("s:") == Some(s.as_ref()),
+            DeValue::Integer(i) => want.strip_prefix("n:").is_some_and(|w| {
+                i64::from_str_radix(i.as_str(), i.radix())
+                    .ok()
+                    .map(|n| n.to_string())
+                    == Some(w.to_string())
+            }),
+            DeValue::Float(f) => want.strip_prefix("n:").is_some_and(|w| {
+                let a = f.as_str().parse::<f64>().ok();
+                a.is_some() && a == w.parse::<f64>().ok()
+            }),
+            DeValue::Boolean(b) => {
+                want.strip_prefix("n:") == Some(if *b { "true" } else { "false" })
+            }
+            _ => false,
+        }
+    }
+    // Depth-first: the first key (or value) inside that table that the message names.
+    fn search(v: &DeValue<'_>, want: &Want, path: &mut Vec<String>) -> Option<usize> {
+        match v {
+            DeValue::Table(t) => t.iter().find_map(|(k, v)| {
+                path.push(k.get_ref().to_string());
+                let hit = match want {
+                    Want::Field(f) if k.get_ref().as_ref() == f => Some(k.span().start),
+                    Want::Value(w) if matches(v.get_ref(), w) => Some(v.span().start),
+                    _ => None,
+                }
+                .or_else(|| search(v.get_ref(), want, path));
+                if hit.is_none() {
+                    path.pop();
+                }
+                hit
+            }),
+            DeValue::Array(a) => a.iter().enumerate().find_map(|(i, v)| {
+                path.push(i.to_string());
+                let hit = match want {
+                    Want::Value(w) if matches(v.get_ref(), w) => Some(v.span().start),
+                    _ => None,
+                }
+                .or_else(|| search(v.get_ref(), want, path));
+                if hit.is_none() {
+                    path.pop();
+                }
+                hit
+            }),
+            _ => None,
+        }
+    }
+    let mut sub = Vec::new();
+    if let Some(off) = search(&cur, &want, &mut sub) {
+        key = Some(format!("{path}.{}", sub.join(".")));
+        line = line_at(off).or(line);
+    }
+    (key, line)
 }
 
 impl ScenarioFile {
     /// Parses TOML text; `source_name` is used in errors.
     pub fn parse(text: &str, source_name: &str) -> Result<Self, ScenarioError> {
         toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .and_then(|s| text.get(..s.start).map(|pre| pre.matches('\n').count() + 1));
+            let (key, line) = locate_error(text, &e);
             ScenarioError {
                 source_name: source_name.into(),
-                key: None,
+                key,
                 line,
                 message: e.message().trim().to_string(),
             }
@@ -577,13 +780,20 @@ impl Scenario {
             PlantSpec::Oscillator { wn, zeta } => BuiltPlant::Oscillator(
                 OscillatorPlant::new(*wn, *zeta).map_err(|e| cfg_err(e, "plant"))?,
             ),
-            PlantSpec::FirstOrder { f, g, params } => BuiltPlant::Expr(Box::new(
+            PlantSpec::FirstOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
                 crate::expr::ExprPlant::new(Order::First, f, g, params)?,
             )),
-            PlantSpec::SecondOrder { f, g, params } => BuiltPlant::Expr(Box::new(
+            PlantSpec::SecondOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
                 crate::expr::ExprPlant::new(Order::Second, f, g, params)?,
             )),
         };
+        let g_min = file.plant.g_min();
+        if !(g_min.is_finite() && g_min > 0.0) {
+            return Err((
+                "plant.g_min".into(),
+                format!("g_min must be finite and > 0, got {g_min}"),
+            ));
+        }
         let order = plant.order();
         let dim = match order {
             Order::First => 1,
@@ -599,7 +809,7 @@ impl Scenario {
         for (i, x) in file.initial.iter().enumerate() {
             if x.len() != dim {
                 return Err((
-                    "initial".into(),
+                    format!("initial.{i}"),
                     format!(
                         "initial condition {i} has {} values; a {} plant needs {dim}",
                         x.len(),
@@ -613,14 +823,14 @@ impl Scenario {
             }
             if x.iter().any(|v| !v.is_finite()) {
                 return Err((
-                    "initial".into(),
+                    format!("initial.{i}"),
                     format!("initial condition {i} must be finite"),
                 ));
             }
             let e1 = x.first().copied().unwrap_or(0.0);
             if !file.allow_infeasible_initial && e1.abs() >= ppf.rho0() {
                 return Err((
-                    "initial".into(),
+                    format!("initial.{i}"),
                     format!(
                         "initial condition {i}: |e1(0)| = {} must be < rho0 = {} (inside the envelope); set allow_infeasible_initial = true to keep it as a reported, unsimulated case",
                         e1.abs(),
@@ -628,7 +838,26 @@ impl Scenario {
                     ),
                 ));
             }
-            initial.push([e1, x.get(1).copied().unwrap_or(0.0)]);
+            let x0 = [e1, x.get(1).copied().unwrap_or(0.0)];
+            if let BuiltPlant::Expr(p) = &plant {
+                let (fv, gv) = p.model(0.0, &x0);
+                if !fv.is_finite() {
+                    return Err((
+                        "plant.f".into(),
+                        format!("f is not finite ({fv}) at initial condition {i}, t = 0"),
+                    ));
+                }
+                if !(gv.abs() >= g_min) {
+                    return Err((
+                        "plant.g".into(),
+                        format!(
+                            "|g| = {} at initial condition {i}, t = 0 is below plant.g_min = {g_min}: the input has no effect there",
+                            gv.abs()
+                        ),
+                    ));
+                }
+            }
+            initial.push(x0);
         }
         let disturbance = signal(&file.disturbance, "disturbance", sim.t_end)?;
         let d_max = disturbance.bound();
@@ -676,7 +905,12 @@ impl Scenario {
                 .find(|x| x[0].abs() < ppf.rho0())
                 .copied()
                 .unwrap_or([0.0, 0.0]);
-            let probe = ScenarioParts { ppf, d_max, order };
+            let probe = ScenarioParts {
+                ppf,
+                d_max,
+                order,
+                g_min,
+            };
             probe.law(spec, x0).map_err(|e| {
                 let (k, m) = cfg_err(e, &prefix);
                 let k = k
@@ -716,6 +950,7 @@ impl Scenario {
             ppf: self.ppf,
             d_max: self.d_max,
             order: self.order(),
+            g_min: self.file.plant.g_min(),
         }
     }
 
@@ -790,6 +1025,7 @@ struct ScenarioParts {
     ppf: ExpPpf<f64>,
     d_max: f64,
     order: Order,
+    g_min: f64,
 }
 
 impl ScenarioParts {
@@ -825,9 +1061,10 @@ impl ScenarioParts {
             eps: g.eps,
             inner,
         };
-        let lc = LawConfig::new(gain)
+        let mut lc = LawConfig::new(gain)
             .with_sign(spec.sign.build())
             .with_u_max(spec.u_max);
+        lc.g_min = self.g_min;
         Law::new(spec.law.kind(), self.ppf, spec.c.unwrap_or(1.0), lc)
     }
 }

@@ -11,7 +11,11 @@ fn reproduce_writes_every_file_and_reports_the_papers_failures() {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
     for f in [
         "table1.md",
         "table1.json",
@@ -43,7 +47,10 @@ fn reproduce_writes_every_file_and_reports_the_papers_failures() {
     assert_eq!(json["paper"]["non_ppf"]["J_u"], 35.947);
     assert_eq!(json["paper"]["ppf"]["J_viol"], 0.0);
     let readings = json["readings"].as_array().unwrap();
-    let names: Vec<&str> = readings.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    let names: Vec<&str> = readings
+        .iter()
+        .map(|r| r["name"].as_str().unwrap())
+        .collect();
     for n in ["as_written", "xi_clamped", "certified"] {
         assert!(names.contains(&n), "reading {n} missing: {names:?}");
     }
@@ -52,7 +59,12 @@ fn reproduce_writes_every_file_and_reports_the_papers_failures() {
         for side in ["non_ppf", "ppf"] {
             for k in ["J_u", "J_peak", "J_viol", "IAE", "ISE", "peak_u"] {
                 let v = r[side][k].as_f64();
-                assert!(v.is_some_and(f64::is_finite), "{} {side} {k}: {:?}", r["name"], r[side][k]);
+                assert!(
+                    v.is_some_and(f64::is_finite),
+                    "{} {side} {k}: {:?}",
+                    r["name"],
+                    r[side][k]
+                );
             }
             assert!(r[side]["violation_intervals"].is_array());
         }

@@ -1,0 +1,275 @@
+//! `ppsmc run SCENARIO [--out DIR]`: every controller of a scenario on every feasible
+//! initial condition, compared on the same plant and disturbance.
+//!
+//! Files written into `DIR` (default `results/<scenario name>`), each atomically:
+//!
+//! - `metrics.json`: `{"scenario": NAME, "controllers": {KEY: M}}`. KEY is the
+//!   controller's key in `[controllers]` for the first simulated initial condition and
+//!   `KEY@x0=V` for every further one, V being the initial state as written, its values
+//!   joined by `,` (`ppf@x0=2,-0.3`). M holds Table I's `J_u`, `J_peak`, `J_viol`, `IAE`,
+//!   `ISE`, plus `peak_u`, `violation_intervals` (`[[t0, t1], ...]`, s), `reaching_time`
+//!   (s or `null`), `x0`, `k0` (the resolved outer gain), `label`, and `stop`
+//!   (`{"reason": "horizon" | "envelope_left" | "non_finite" | "input_gain_too_small",
+//!   ...}` with the time and value where a run ended early) with `stop_description`.
+//!   Initial conditions outside the envelope (kept by `allow_infeasible_initial`) are
+//!   listed under `"infeasible_initial"`, not simulated.
+//! - `trace_KEY.csv` (one per entry of `controllers`, with the same KEY; characters other
+//!   than letters, digits and `._-@=,+` become `_`): one row per step.
+//! - `figure.png` / `figure.svg`: all runs overlaid, as the paper's Fig. 2 (second-order
+//!   plants: e1 with the envelope, e2, |e1|/rho, phase portrait) or Fig. 1 (first order:
+//!   x with the envelope, u).
+//!
+//! A run that ends early (envelope left by a law that needs xi, a non-finite value, |g|
+//! below `plant.g_min`) is a result, not an error: it is reported with its reason and
+//! the command still exits 0. Invalid scenario files exit 2.
+
+use crate::output::{fmt3, write_json, write_trace};
+use crate::plots::{self, Series};
+use crate::scenario::{self, Scenario};
+use anyhow::{Context, Result};
+use indexmap::IndexMap;
+use ppsmc_sim::prelude::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// One entry of `metrics.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunMetrics {
+    /// The controller's label.
+    pub label: String,
+    /// The initial state, as written (one value for first-order plants).
+    pub x0: Vec<f64>,
+    /// The outer gain k0 used (resolved from the guideline when given so).
+    pub k0: f64,
+    /// J_u = int u^2 dt.
+    #[serde(rename = "J_u")]
+    pub j_u: f64,
+    /// J_peak = max |e1| / rho.
+    #[serde(rename = "J_peak")]
+    pub j_peak: f64,
+    /// J_viol = int max(0, |e1| - rho) dt.
+    #[serde(rename = "J_viol")]
+    pub j_viol: f64,
+    /// IAE = int |e1| dt.
+    #[serde(rename = "IAE")]
+    pub iae: f64,
+    /// ISE = int e1^2 dt.
+    #[serde(rename = "ISE")]
+    pub ise: f64,
+    /// max |u|.
+    pub peak_u: f64,
+    /// Intervals with |e1| > rho, s.
+    pub violation_intervals: Vec<[f64; 2]>,
+    /// First time with |s| <= eps, s.
+    pub reaching_time: Option<f64>,
+    /// Why the run ended.
+    pub stop: Stop,
+    /// The same, in words.
+    pub stop_description: String,
+}
+
+/// `metrics.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MetricsFile {
+    /// The scenario's name.
+    pub scenario: String,
+    /// One entry per controller and simulated initial condition.
+    pub controllers: IndexMap<String, RunMetrics>,
+    /// Initial conditions outside the envelope, not simulated, with the reason.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub infeasible_initial: Vec<String>,
+}
+
+/// The JSON key (and trace file suffix) of controller `key` at initial condition `x0`;
+/// `first` for the first simulated initial condition.
+pub fn entry_key(key: &str, x0: &[f64], first: bool) -> String {
+    if first {
+        key.to_string()
+    } else {
+        let v: Vec<String> = x0.iter().map(|v| v.to_string()).collect();
+        format!("{key}@x0={}", v.join(","))
+    }
+}
+
+/// `key` made safe as part of a file name.
+pub fn file_safe(key: &str) -> String {
+    key.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-@=,+".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The default output folder of a scenario: `results/<name>`.
+pub fn default_out(scn: &Scenario) -> PathBuf {
+    Path::new("results").join(file_safe(&scn.file.name))
+}
+
+/// Loads `scenario` (a file or a built-in name), runs it and writes the files into `out`
+/// (default `results/<name>`). Returns the metrics written.
+pub fn run(scenario: &str, out: Option<&Path>) -> Result<MetricsFile> {
+    let scn = scenario::load(scenario)?;
+    let out = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| default_out(&scn));
+    run_scenario(&scn, &out)
+}
+
+/// Runs a validated scenario and writes its files into `out`.
+pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut entries = IndexMap::new();
+    let mut traces: Vec<(String, Trace)> = Vec::new();
+    let mut infeasible = Vec::new();
+    let mut first = true;
+    for (i, (x0, written)) in scn.initial.iter().zip(&scn.file.initial).enumerate() {
+        if !scn.feasible(x0) {
+            infeasible.push(format!(
+                "initial condition {i} ({written:?}): |e1(0)| = {} >= rho0 = {}, outside the envelope at t = 0; not simulated",
+                x0[0].abs(),
+                scn.ppf.rho0()
+            ));
+            continue;
+        }
+        for def in &scn.controllers {
+            let key = entry_key(&def.key, written, first);
+            let r = scn
+                .run(def, *x0)
+                .with_context(|| format!("building controller `{}`", def.key))?;
+            let m = &r.metrics;
+            entries.insert(
+                key.clone(),
+                RunMetrics {
+                    label: if first {
+                        def.label.clone()
+                    } else {
+                        format!("{}, x0 = {written:?}", def.label)
+                    },
+                    x0: written.clone(),
+                    k0: scn.k0(&def.spec, *x0),
+                    j_u: m.j_u,
+                    j_peak: m.j_peak,
+                    j_viol: m.j_viol,
+                    iae: m.iae,
+                    ise: m.ise,
+                    peak_u: m.peak_u,
+                    violation_intervals: m.violation_intervals.clone(),
+                    reaching_time: m.reaching_time,
+                    stop: r.stop,
+                    stop_description: describe_stop(scn, &r.stop),
+                },
+            );
+            traces.push((key, r.trace));
+        }
+        first = false;
+    }
+    let file = MetricsFile {
+        scenario: scn.file.name.clone(),
+        controllers: entries,
+        infeasible_initial: infeasible,
+    };
+    for (key, trace) in &traces {
+        write_trace(&out.join(format!("trace_{}.csv", file_safe(key))), trace)?;
+    }
+    write_json(&out.join("metrics.json"), &file)?;
+    let figure = write_figure(scn, out, &file, &traces)?;
+    print_table(&file);
+    for n in &file.infeasible_initial {
+        println!("  note: {n}");
+    }
+    println!(
+        "\nWrote {} (metrics.json, trace_*.csv{})",
+        out.display(),
+        if figure { ", figure.png/.svg" } else { "" }
+    );
+    Ok(file)
+}
+
+/// A stop reason in words, naming the scenario's tolerance for |g|.
+fn describe_stop(scn: &Scenario, stop: &Stop) -> String {
+    match stop {
+        Stop::InputGainTooSmall { .. } => format!(
+            "{} (below plant.g_min = {}): the law cannot cancel the model there",
+            stop.describe(),
+            scn.file.plant.g_min()
+        ),
+        s => s.describe(),
+    }
+}
+
+fn write_figure(
+    scn: &Scenario,
+    out: &Path,
+    file: &MetricsFile,
+    traces: &[(String, Trace)],
+) -> Result<bool> {
+    let series: Vec<Series<'_>> = traces
+        .iter()
+        .filter(|(_, t)| !t.is_empty())
+        .map(|(k, t)| Series {
+            label: file
+                .controllers
+                .get(k)
+                .map(|m| m.label.clone())
+                .unwrap_or_else(|| k.clone()),
+            trace: t,
+        })
+        .collect();
+    if series.is_empty() {
+        return Ok(false);
+    }
+    // The figure's width fits about 90 characters of title.
+    let long = format!("{}: {}", scn.file.name, scn.file.description);
+    let title = if scn.file.description.is_empty() || long.chars().count() > 90 {
+        scn.file.name.clone()
+    } else {
+        long
+    };
+    let stem = out.join("figure");
+    match scn.order() {
+        Order::Second => plots::second_order_figure(&stem, &title, &series)?,
+        Order::First => {
+            plots::first_order_figure(&stem, &title, &series, &file.infeasible_initial)?
+        }
+    }
+    Ok(true)
+}
+
+/// Prints the comparison table.
+pub fn print_table(file: &MetricsFile) {
+    let w = file
+        .controllers
+        .keys()
+        .map(|k| k.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(10);
+    println!("\nScenario `{}`", file.scenario);
+    println!(
+        "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  stop",
+        "controller", "J_u", "J_peak", "J_viol", "IAE", "ISE", "peak|u|"
+    );
+    for (k, m) in &file.controllers {
+        let stop = match m.stop {
+            Stop::Horizon => "horizon".to_string(),
+            Stop::EnvelopeLeft { t, .. } => format!("envelope left at t = {t:.3} s"),
+            Stop::NonFinite { t } => format!("non-finite at t = {t:.3} s"),
+            Stop::InputGainTooSmall { t, .. } => format!("|g| too small at t = {t:.3} s"),
+        };
+        println!(
+            "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  {}",
+            k,
+            fmt3(m.j_u),
+            fmt3(m.j_peak),
+            fmt3(m.j_viol),
+            fmt3(m.iae),
+            fmt3(m.ise),
+            fmt3(m.peak_u),
+            stop
+        );
+    }
+}
