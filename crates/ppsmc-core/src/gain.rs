@@ -74,6 +74,8 @@ pub struct GainEval<T> {
 pub struct HybridGain<T> {
     cfg: HybridGainConfig<T>,
     eps0_pow_gamma: T,
+    /// Lambda sqrt(pi/2) for the Gaussian law (0 for the mixed-power law).
+    gauss_scale: T,
 }
 
 impl<T: Real> HybridGainConfig<T> {
@@ -114,9 +116,14 @@ impl<T: Real> HybridGain<T> {
                 positive(Param::GaussLambda, lambda)?;
             }
         }
+        let gauss_scale = match c.inner {
+            InnerLaw::Gaussian { lambda } => lambda * (T::PI() / T::lit(2.0)).sqrt(),
+            InnerLaw::MixedPower { .. } => T::zero(),
+        };
         Ok(Self {
             cfg: c,
             eps0_pow_gamma: c.eps0.powf(c.gamma),
+            gauss_scale,
         })
     }
 
@@ -138,9 +145,7 @@ impl<T: Real> HybridGain<T> {
         let r = r.abs();
         match self.cfg.inner {
             InnerLaw::MixedPower { a, b, alpha } => a * r.powf(self.cfg.gamma) + b * r.powf(alpha),
-            InnerLaw::Gaussian { lambda } => {
-                lambda * (T::PI() / T::lit(2.0)).sqrt() * (-r * r / T::lit(2.0)).exp()
-            }
+            InnerLaw::Gaussian { .. } => self.gauss_scale * exp_neg(r * r / T::lit(2.0)),
         }
     }
 
@@ -159,5 +164,19 @@ impl<T: Real> HybridGain<T> {
                 region: Region::Inner,
             }
         }
+    }
+}
+
+/// e^{-q} for q >= 0. Inside a thin tube q = r^2/2 is tiny, where the degree-4 Taylor
+/// polynomial is within 1 ulp of `exp` (its truncation error q^5/120 < 2^-53 for
+/// q < 2^-10) and several times cheaper; elsewhere `exp` itself.
+#[inline]
+fn exp_neg<T: Real>(q: T) -> T {
+    if q < T::lit(1.0 / 1024.0) {
+        T::one()
+            - q * (T::one()
+                - q * (T::lit(0.5) - q * (T::lit(1.0 / 6.0) - q * T::lit(1.0 / 24.0))))
+    } else {
+        (-q).exp()
     }
 }

@@ -69,7 +69,7 @@ impl Disturbance for Signal {
                     *after
                 }
             }
-            Signal::Sum(parts) => parts.iter().map(|p| p.value(t)).sum(),
+            Signal::Sum(parts) => sum_value(parts, t),
             Signal::Random(r) => r.value(t),
         }
     }
@@ -82,6 +82,13 @@ impl Disturbance for Signal {
             Signal::Random(r) => r.bound,
         }
     }
+}
+
+/// Kept out of line so that the recursive `Sum` arm does not stop `Signal::value` from
+/// being inlined into the simulation loop.
+#[inline(never)]
+fn sum_value(parts: &[Signal], t: f64) -> f64 {
+    parts.iter().map(|p| p.value(t)).sum()
 }
 
 /// A seeded, bounded random signal (piecewise linear between random knots).

@@ -46,7 +46,8 @@ pub struct Metrics {
 #[derive(Debug, Clone)]
 pub struct MetricsAcc {
     eps: f64,
-    prev: Option<Row>,
+    /// The previous row's (t, |e1|, e1^2, u, max(0, |e1| - rho)).
+    prev: Option<[f64; 5]>,
     first_t: f64,
     m: Metrics,
     tv: f64,
@@ -106,19 +107,21 @@ impl Recorder for MetricsAcc {
         } else if let Some(iv) = self.open_violation.take() {
             m.violation_intervals.push(iv);
         }
+        let sq = r.e1 * r.e1;
+        let ex = (a - r.rho).max(0.0);
         match self.prev {
             None => self.first_t = r.t,
-            Some(p) => {
-                let h = 0.5 * (r.t - p.t);
-                m.j_u += h * (p.u * p.u + r.u * r.u);
-                m.iae += h * (p.e1.abs() + a);
-                m.ise += h * (p.e1 * p.e1 + r.e1 * r.e1);
-                m.j_viol += h * ((p.e1.abs() - p.rho).max(0.0) + (a - r.rho).max(0.0));
-                self.tv += (r.u - p.u).abs();
+            Some([pt, pa, psq, pu, pex]) => {
+                let h = 0.5 * (r.t - pt);
+                m.j_u += h * (pu * pu + r.u * r.u);
+                m.iae += h * (pa + a);
+                m.ise += h * (psq + sq);
+                m.j_viol += h * (pex + ex);
+                self.tv += (r.u - pu).abs();
                 m.duration = r.t - self.first_t;
             }
         }
-        self.prev = Some(*r);
+        self.prev = Some([r.t, a, sq, r.u, ex]);
     }
 }
 

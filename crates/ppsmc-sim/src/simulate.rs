@@ -229,7 +229,19 @@ pub fn advance<P: Plant, D: Disturbance>(
 ) -> State {
     match integrator {
         Integrator::Euler => add(x, dt, &plant.deriv(t, x, u, d_t)),
-        Integrator::Rk4 => rk4(t, x, dt, |tt, xx| plant.deriv(tt, xx, u, dist.value(tt))),
+        Integrator::Rk4 => {
+            // d is needed at t (given), t + dt/2 (twice) and t + dt.
+            let h2 = 0.5 * dt;
+            let d_mid = dist.value(t + h2);
+            let k1 = plant.deriv(t, x, u, d_t);
+            let k2 = plant.deriv(t + h2, &add(x, h2, &k1), u, d_mid);
+            let k3 = plant.deriv(t + h2, &add(x, h2, &k2), u, d_mid);
+            let k4 = plant.deriv(t + dt, &add(x, dt, &k3), u, dist.value(t + dt));
+            [
+                x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+                x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+            ]
+        }
     }
 }
 

@@ -60,6 +60,14 @@ pub enum Command {
         #[arg(long)]
         allow_saturation: bool,
     },
+    /// Measure ns per simulation step and runs per second on this machine for the
+    /// paper's second-order scenario and each second-order law (Euler and RK4, one
+    /// thread and all threads; medians of repeated runs).
+    Bench {
+        /// Print JSON: {"cases": [{"name", "law", "threads", "ns_per_step", "runs_per_s"}]}.
+        #[arg(long)]
+        json: bool,
+    },
     /// Run the paper's experiments (Fig. 1, Fig. 2, Table I) and write a report.
     Reproduce {
         /// Output folder.
@@ -149,6 +157,10 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             o.seed = seed;
             o.allow_saturation = allow_saturation;
             crate::tune::run(&scenario, &o, out.as_deref())
+        }
+        Command::Bench { json } => {
+            crate::bench::run(json)?;
+            Ok(0)
         }
         Command::Reproduce { out } => {
             reproduce::run(&out)?;

@@ -1,6 +1,7 @@
 //! `ppsmc`: reproduce, check, tune, run, sweep and bench prescribed-performance
 //! sliding-mode controllers. The binary is a thin wrapper around [`cli::run`].
 
+pub mod bench;
 pub mod check;
 pub mod cli;
 pub mod expr;
