@@ -174,8 +174,7 @@ impl<T: Real> HybridGain<T> {
 fn exp_neg<T: Real>(q: T) -> T {
     if q < T::lit(1.0 / 1024.0) {
         T::one()
-            - q * (T::one()
-                - q * (T::lit(0.5) - q * (T::lit(1.0 / 6.0) - q * T::lit(1.0 / 24.0))))
+            - q * (T::one() - q * (T::lit(0.5) - q * (T::lit(1.0 / 6.0) - q * T::lit(1.0 / 24.0))))
     } else {
         (-q).exp()
     }
