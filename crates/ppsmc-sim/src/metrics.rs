@@ -13,7 +13,8 @@ pub struct Metrics {
     /// J_u = int u^2 dt (applied u).
     #[serde(rename = "J_u")]
     pub j_u: f64,
-    /// J_peak = max_k |e1(t_k)| / rho(t_k).
+    /// J_peak = max_k |e1(t_k)| / rho(t_k); for a run stopped because the state left the
+    /// envelope (a law that needs xi), also the |e1|/rho (>= 1) at which it stopped.
     #[serde(rename = "J_peak")]
     pub j_peak: f64,
     /// J_viol = int max(0, |e1| - rho) dt.
@@ -122,6 +123,11 @@ impl Recorder for MetricsAcc {
             }
         }
         self.prev = Some([r.t, a, sq, r.u, ex]);
+    }
+    fn stopped(&mut self, stop: &crate::simulate::Stop) {
+        if let crate::simulate::Stop::EnvelopeLeft { ratio, .. } = stop {
+            self.m.j_peak = self.m.j_peak.max(*ratio);
+        }
     }
 }
 

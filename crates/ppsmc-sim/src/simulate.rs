@@ -281,7 +281,11 @@ where
         };
         let out = match law.step(&mut st, &m) {
             Ok(o) => o,
-            Err(e) => return Stop::from_step(e, t),
+            Err(e) => {
+                let stop = Stop::from_step(e, t);
+                rec.stopped(&stop);
+                return stop;
+            }
         };
         let d = dist.value(t);
         rec.record(&Row {
@@ -376,7 +380,11 @@ where
         };
         let out = match law.step(&mut st, &m) {
             Ok(o) => o,
-            Err(e) => return Stop::from_step(e, t),
+            Err(e) => {
+                let stop = Stop::from_step(e, t);
+                rec.stopped(&stop);
+                return stop;
+            }
         };
         let d = dist.value(t);
         rec.record(&Row {

@@ -39,6 +39,8 @@ pub trait Recorder {
     fn record(&mut self, row: &Row);
     /// Reserves room for `n` rows (a hint; the default does nothing).
     fn reserve(&mut self, _n: usize) {}
+    /// Told why a run ended early, after its last row (the default does nothing).
+    fn stopped(&mut self, _stop: &crate::simulate::Stop) {}
 }
 
 impl<A: Recorder, B: Recorder> Recorder for (A, B) {
@@ -51,6 +53,10 @@ impl<A: Recorder, B: Recorder> Recorder for (A, B) {
         self.0.reserve(n);
         self.1.reserve(n);
     }
+    fn stopped(&mut self, stop: &crate::simulate::Stop) {
+        self.0.stopped(stop);
+        self.1.stopped(stop);
+    }
 }
 
 impl<R: Recorder + ?Sized> Recorder for &mut R {
@@ -60,6 +66,9 @@ impl<R: Recorder + ?Sized> Recorder for &mut R {
     }
     fn reserve(&mut self, n: usize) {
         (**self).reserve(n);
+    }
+    fn stopped(&mut self, stop: &crate::simulate::Stop) {
+        (**self).stopped(stop);
     }
 }
 

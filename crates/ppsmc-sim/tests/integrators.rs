@@ -187,3 +187,52 @@ fn euler_and_rk4_agree_on_paper_metrics_and_the_gap_shrinks_tenfold_with_dt() {
         }
     }
 }
+
+/// A first-order run pushed out of the envelope by a disturbance far above the gain
+/// stops with `EnvelopeLeft`, and its J_peak records the exit (>= 1) although the
+/// outside state has no row.
+#[test]
+fn leaving_the_envelope_stops_the_run_and_shows_in_j_peak() {
+    let ppf = ExpPpf::new(ExpPpfConfig {
+        rho0: 1.0,
+        rho_inf: 0.5,
+        lambda: 1.0,
+    })
+    .unwrap();
+    let gain = HybridGainConfig {
+        k0: 0.1,
+        k1: 0.0,
+        gamma: 0.5,
+        eps0: 0.2,
+        eps: 0.1,
+        inner: InnerLaw::MixedPower {
+            a: 0.1,
+            b: 0.1,
+            alpha: 2.0,
+        },
+    };
+    let law = FirstOrderPpf::new(ppf, LawConfig::new(gain)).unwrap();
+    let cfg = SimConfig {
+        t_end: 2.0,
+        dt: 1e-3,
+        integrator: Integrator::Euler,
+    };
+    let mut acc = MetricsAcc::new(0.1);
+    let stop = simulate_into(
+        &Integrator1,
+        &law,
+        &Signal::Constant(5.0),
+        [0.5, 0.0],
+        &cfg,
+        &mut acc,
+    );
+    let Stop::EnvelopeLeft { t, ratio } = stop else {
+        panic!("expected EnvelopeLeft, got {stop:?}");
+    };
+    // x' ~ 5 - (small): from 0.5 the boundary rho ~ 1 is reached after about 0.1 s.
+    assert!((0.05..0.2).contains(&t), "left at t = {t}");
+    assert!(ratio >= 1.0);
+    let m = acc.finish();
+    assert!(m.j_peak >= 1.0, "J_peak {}", m.j_peak);
+    assert_eq!(m.j_peak, ratio);
+}
