@@ -44,6 +44,7 @@
 pub mod error;
 pub mod gain;
 pub mod law;
+pub mod paper;
 pub mod ppf;
 mod real;
 pub mod sign;

@@ -13,23 +13,7 @@ use ppsmc_core::prelude::*;
 use ppsmc_sim::prelude::*;
 
 fn paper_law(kind: LawKind) -> Result<Law<f64, ExpPpf<f64>>, ConfigError> {
-    let ppf = ExpPpf::new(ExpPpfConfig {
-        rho0: 2.5,
-        rho_inf: 0.35,
-        lambda: 1.4,
-    })?;
-    let gain = HybridGainConfig {
-        k0: 0.8,
-        k1: 1.6,
-        gamma: 0.7,
-        eps0: 0.3,
-        eps: 0.01,
-        inner: InnerLaw::Gaussian { lambda: 0.9 },
-    };
-    let lc = LawConfig::new(gain)
-        .with_sign(SignFn::Smooth { delta: 0.01 })
-        .with_u_max(Some(6.097));
-    Law::new(kind, ppf, 0.8, lc)
+    ppsmc_core::paper::law(kind)
 }
 
 /// One paper run with the online metrics.

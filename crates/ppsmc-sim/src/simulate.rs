@@ -8,7 +8,7 @@
 use crate::disturbance::Disturbance;
 use crate::plant::{Plant, State};
 use crate::trace::{Recorder, Row, Trace};
-use ppsmc_core::law::{Controller, LawState, Measurement};
+use ppsmc_core::law::{ControlOutput, Controller, LawState, Measurement};
 use ppsmc_core::ppf::PerformanceFunction;
 use ppsmc_core::{Real, StepError};
 use serde::{Deserialize, Serialize};
@@ -191,6 +191,25 @@ pub struct SimResult {
     pub stop: Stop,
 }
 
+/// The trace row of grid point t: state x, the law's output, xi, d(t).
+#[inline]
+fn row(t: f64, x: &State, out: &ControlOutput<f64>, xi: Option<f64>, d: f64) -> Row {
+    Row {
+        t,
+        e1: x[0],
+        e2: x[1],
+        u: out.u,
+        u_unsat: out.u_unsat,
+        s: out.s,
+        xi,
+        rho: out.rho,
+        gain: out.gain,
+        region: out.region,
+        saturated: out.saturated,
+        d,
+    }
+}
+
 #[inline]
 fn finite2(x: &State) -> bool {
     x[0].is_finite() && x[1].is_finite()
@@ -288,20 +307,7 @@ where
             }
         };
         let d = dist.value(t);
-        rec.record(&Row {
-            t,
-            e1: x[0],
-            e2: x[1],
-            u: out.u,
-            u_unsat: out.u_unsat,
-            s: out.s,
-            xi: out.xi,
-            rho: out.rho,
-            gain: out.gain,
-            region: out.region,
-            saturated: out.saturated,
-            d,
-        });
+        rec.record(&row(t, &x, &out, out.xi, d));
         if k == n {
             break;
         }
@@ -387,20 +393,7 @@ where
             }
         };
         let d = dist.value(t);
-        rec.record(&Row {
-            t,
-            e1: x[0],
-            e2: x[1],
-            u: out.u,
-            u_unsat: out.u_unsat,
-            s: out.s,
-            xi: Some(z[0]),
-            rho: out.rho,
-            gain: out.gain,
-            region: out.region,
-            saturated: out.saturated,
-            d,
-        });
+        rec.record(&row(t, &x, &out, Some(z[0]), d));
         if k == n {
             break;
         }

@@ -114,24 +114,7 @@ fn grid_times_are_k_dt_without_drift() {
 }
 
 fn paper_metrics(integrator: Integrator, dt: f64, kind: LawKind) -> Metrics {
-    let ppf = ExpPpf::new(ExpPpfConfig {
-        rho0: 2.5,
-        rho_inf: 0.35,
-        lambda: 1.4,
-    })
-    .unwrap();
-    let gain = HybridGainConfig {
-        k0: 0.8,
-        k1: 1.6,
-        gamma: 0.7,
-        eps0: 0.3,
-        eps: 0.01,
-        inner: InnerLaw::Gaussian { lambda: 0.9 },
-    };
-    let lc = LawConfig::new(gain)
-        .with_sign(SignFn::Smooth { delta: 0.01 })
-        .with_u_max(Some(6.097));
-    let law = Law::new(kind, ppf, 0.8, lc).unwrap();
+    let law = ppsmc_core::paper::law(kind).unwrap();
     let plant = OscillatorPlant::new(2.0, 0.15).unwrap();
     let cfg = SimConfig {
         t_end: 10.0,

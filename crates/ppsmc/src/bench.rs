@@ -54,23 +54,7 @@ const LAWS: [LawKind; 3] = [
 
 /// The paper's second-order law of `kind` (c = 0.8, matched peak u_max = 6.097).
 fn paper_law(kind: LawKind) -> Result<Law<f64, ExpPpf<f64>>> {
-    let ppf = ExpPpf::new(ExpPpfConfig {
-        rho0: 2.5,
-        rho_inf: 0.35,
-        lambda: 1.4,
-    })?;
-    let gain = HybridGainConfig {
-        k0: 0.8,
-        k1: 1.6,
-        gamma: 0.7,
-        eps0: 0.3,
-        eps: 0.01,
-        inner: InnerLaw::Gaussian { lambda: 0.9 },
-    };
-    let lc = LawConfig::new(gain)
-        .with_sign(SignFn::Smooth { delta: 0.01 })
-        .with_u_max(Some(6.097));
-    Ok(Law::new(kind, ppf, 0.8, lc)?)
+    Ok(ppsmc_core::paper::law(kind)?)
 }
 
 struct Scenario {
