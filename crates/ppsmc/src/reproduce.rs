@@ -412,6 +412,32 @@ pub fn run(out: &Path) -> Result<()> {
     for (i, (verdict, text)) in items.iter().enumerate() {
         let _ = writeln!(report, "{}. **{}**. {}\n", i + 1, verdict, text);
     }
+    let _ = writeln!(report, "## Our numbers next to the paper's\n");
+    let nn = five(&non.metrics);
+    let diffs: Vec<String> = (0..5)
+        .map(|i| {
+            format!(
+                "{} {} (paper {}, {:+.1} %)",
+                NAMES[i],
+                fmt3(nn[i]),
+                fmt3(PAPER_NON_PPF[i]),
+                if PAPER_NON_PPF[i] != 0.0 {
+                    100.0 * (nn[i] - PAPER_NON_PPF[i]) / PAPER_NON_PPF[i]
+                } else {
+                    0.0
+                }
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        report,
+        "No number here is fitted to the paper. Even the non-PPF baseline, whose u(0) = 6.097 matches the paper's matched peak exactly, does not give the paper's column: {}. The paper does not state its integration method, its inner-tube width for the second-order case or how its baseline is saturated, so the defaults of PAPER-NOTES are used and the gap is reported, not closed. The PPF-aware column of the paper is reproduced in shape only by the `xi_clamped` reading (item 4 below), which is not a valid simulation of the plant.\n",
+        diffs.join(", ")
+    );
+    let _ = writeln!(
+        report,
+        "The `certified` design is checked by simulation, not proven: `ppsmc check paper-second-order-certified` shows every sufficient condition holding except the bound on the command (the conservative bound is far above 6.097, so the saturated loop is outside the theory), and the robustness set above starts at |e1(0)| <= 0.8 rho0. From states closer to the boundary and moving outward the envelope can be lost under |u| <= 6.097: `ppsmc sweep scenarios/sweeps/certified-monte-carlo.toml` (|e1(0)| <= 0.9 rho0) shows it.\n"
+    );
     let _ = writeln!(
         report,
         "## Files\n\n- `table1.md`, `table1.json`: Table I, paper and ours, per reading.\n- `fig2_second_order.png/.svg`, `fig1_first_order.png/.svg`: the figures.\n- `traces/*.csv`: every run, one row per step (t, e1, e2, u, u_unsat, s, xi, rho, e1_over_rho, gain, region, saturated, d).\n"
