@@ -6,7 +6,7 @@
 #[macro_use]
 mod common;
 
-use common::{assert_close, eps_of};
+use common::{assert_close, eps_of, first_order_gain};
 use ppsmc_core::prelude::*;
 use proptest::prelude::*;
 
@@ -21,25 +21,6 @@ fn second_order_gain<T: Real>() -> HybridGain<T> {
         eps: T::lit(0.01),
         inner: InnerLaw::Gaussian {
             lambda: T::lit(0.9),
-        },
-    }
-    .build()
-    .unwrap()
-}
-
-/// The paper's first-order gain (Fig. 1): k1 = 1.9, eps0 = 0.6, gamma = 0.7, eps = 0.2,
-/// mixed-power inner law a = 0.2, b = 0.5, alpha = 1.5; k0 = 9 (> dbar_xi(xi0) = 8.5875).
-fn first_order_gain<T: Real>() -> HybridGain<T> {
-    HybridGainConfig {
-        k0: T::lit(9.0),
-        k1: T::lit(1.9),
-        gamma: T::lit(0.7),
-        eps0: T::lit(0.6),
-        eps: T::lit(0.2),
-        inner: InnerLaw::MixedPower {
-            a: T::lit(0.2),
-            b: T::lit(0.5),
-            alpha: T::lit(1.5),
         },
     }
     .build()

@@ -8,32 +8,13 @@
 #[macro_use]
 mod common;
 
-use common::{assert_close, eps_of, ulps};
+use common::{assert_close, eps_of, first_order_gain, ulps};
 use ppsmc_core::prelude::*;
 use ppsmc_core::theory::{mixed_power_root, residual_radius, t_a, t_b, t_in_gauss, t_in_mixed};
 use proptest::prelude::*;
 
 fn tol<T: Real>(v: f64, n: f64) -> f64 {
     n * eps_of::<T>() * v.abs().max(1.0)
-}
-
-/// The paper's first-order gain (k0 = 9, k1 = 1.9, gamma = 0.7, eps0 = 0.6, eps = 0.2,
-/// a = 0.2, b = 0.5, alpha = 1.5).
-fn first_order_gain<T: Real>() -> HybridGain<T> {
-    HybridGainConfig {
-        k0: T::lit(9.0),
-        k1: T::lit(1.9),
-        gamma: T::lit(0.7),
-        eps0: T::lit(0.6),
-        eps: T::lit(0.2),
-        inner: InnerLaw::MixedPower {
-            a: T::lit(0.2),
-            b: T::lit(0.5),
-            alpha: T::lit(1.5),
-        },
-    }
-    .build()
-    .unwrap()
 }
 
 /// With b = 0 the root of a r^gamma = dbar is (dbar / a)^(1/gamma); with a = 0 the root

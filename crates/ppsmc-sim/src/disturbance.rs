@@ -60,7 +60,12 @@ impl Disturbance for Signal {
                 amplitude,
                 omega,
                 phase,
-            } => amplitude * (omega * t + phase).sin(),
+            } => Sine {
+                amplitude: *amplitude,
+                omega: *omega,
+                phase: *phase,
+            }
+            .value(t),
             Signal::Constant(c) => *c,
             Signal::Step { t0, before, after } => {
                 if t < *t0 {
@@ -81,6 +86,46 @@ impl Disturbance for Signal {
             Signal::Sum(parts) => parts.iter().map(Disturbance::bound).sum(),
             Signal::Random(r) => r.bound,
         }
+    }
+}
+
+impl Signal {
+    /// The signal as a [`Sine`] when it is one.
+    pub fn as_sine(&self) -> Option<Sine> {
+        match *self {
+            Signal::Sine {
+                amplitude,
+                omega,
+                phase,
+            } => Some(Sine {
+                amplitude,
+                omega,
+                phase,
+            }),
+            _ => None,
+        }
+    }
+}
+
+/// d(t) = amplitude sin(omega t + phase) as its own type: the simulator runs a
+/// [`Signal::Sine`] through it so that the loop needs no match on the signal's kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sine {
+    /// Amplitude.
+    pub amplitude: f64,
+    /// Angular frequency, rad/s.
+    pub omega: f64,
+    /// Phase, rad.
+    pub phase: f64,
+}
+
+impl Disturbance for Sine {
+    #[inline]
+    fn value(&self, t: f64) -> f64 {
+        self.amplitude * (self.omega * t + self.phase).sin()
+    }
+    fn bound(&self) -> f64 {
+        self.amplitude.abs()
     }
 }
 

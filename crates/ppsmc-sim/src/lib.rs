@@ -25,12 +25,12 @@ pub mod trace;
 
 /// The items most runs need.
 pub mod prelude {
-    pub use crate::disturbance::{Disturbance, RandomSignal, Signal};
+    pub use crate::disturbance::{Disturbance, RandomSignal, Signal, Sine};
     pub use crate::metrics::{Metrics, MetricsAcc, metrics};
     pub use crate::plant::{FnPlant, Integrator1, Order, OscillatorPlant, Plant, State};
     pub use crate::simulate::{
         Integrator, SimConfig, SimError, SimResult, Stop, simulate, simulate_into,
-        simulate_xi_clamped,
+        simulate_signal_into, simulate_xi_clamped,
     };
     pub use crate::trace::{Discard, Recorder, Row, Trace};
 }

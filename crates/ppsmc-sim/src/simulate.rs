@@ -319,6 +319,31 @@ where
     Stop::Horizon
 }
 
+/// [`simulate_into`] for a built-in [`Signal`], with a sine resolved to [`Sine`] before
+/// the loop: the same arithmetic (so the same results) without a per-step match on the
+/// signal's kind.
+///
+/// [`Signal`]: crate::disturbance::Signal
+/// [`Sine`]: crate::disturbance::Sine
+pub fn simulate_signal_into<P, C, R>(
+    plant: &P,
+    law: &C,
+    signal: &crate::disturbance::Signal,
+    x0: State,
+    cfg: &SimConfig,
+    rec: &mut R,
+) -> Stop
+where
+    P: Plant,
+    C: Controller<f64>,
+    R: Recorder,
+{
+    match signal.as_sine() {
+        Some(sine) => simulate_into(plant, law, &sine, x0, cfg, rec),
+        None => simulate_into(plant, law, signal, x0, cfg, rec),
+    }
+}
+
 /// Runs the closed loop and returns the whole trace.
 pub fn simulate<P, C, D>(plant: &P, law: &C, dist: &D, x0: State, cfg: &SimConfig) -> SimResult
 where

@@ -1,6 +1,8 @@
 //! Writing result files: atomically (temp file then rename), never a half-written file.
 
 use anyhow::{Context, Result};
+use ppsmc_sim::metrics::Metrics;
+use serde::Serialize;
 use std::path::Path;
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
@@ -38,5 +40,44 @@ pub fn fmt3(v: f64) -> String {
         format!("{v:.3e}")
     } else {
         format!("{v:.3}")
+    }
+}
+
+/// The metrics of Table I (and peak |u|, violation intervals) as JSON, the `M` of
+/// table1.json and metrics.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct TableMetrics {
+    /// See [`Metrics`].
+    #[serde(rename = "J_u")]
+    pub j_u: f64,
+    /// See [`Metrics`].
+    #[serde(rename = "J_peak")]
+    pub j_peak: f64,
+    /// See [`Metrics`].
+    #[serde(rename = "J_viol")]
+    pub j_viol: f64,
+    /// See [`Metrics`].
+    #[serde(rename = "IAE")]
+    pub iae: f64,
+    /// See [`Metrics`].
+    #[serde(rename = "ISE")]
+    pub ise: f64,
+    /// See [`Metrics`].
+    pub peak_u: f64,
+    /// See [`Metrics`].
+    pub violation_intervals: Vec<[f64; 2]>,
+}
+
+impl From<&Metrics> for TableMetrics {
+    fn from(m: &Metrics) -> Self {
+        Self {
+            j_u: m.j_u,
+            j_peak: m.j_peak,
+            j_viol: m.j_viol,
+            iae: m.iae,
+            ise: m.ise,
+            peak_u: m.peak_u,
+            violation_intervals: m.violation_intervals.clone(),
+        }
     }
 }

@@ -2,14 +2,13 @@
 //! them, next to what the paper printed, with every discrepancy of PAPER-NOTES checked
 //! by the numbers of this run.
 
-use crate::output::{fmt3, write_atomic, write_json, write_trace};
+use crate::output::{TableMetrics, fmt3, write_atomic, write_json, write_trace};
 use crate::plots::{self, Series};
 use crate::scenario::{self, RunResult, Scenario};
 use anyhow::{Context, Result, anyhow};
 use ppsmc_core::prelude::*;
 use ppsmc_core::theory;
 use ppsmc_sim::prelude::*;
-use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -26,37 +25,6 @@ pub const ROBUSTNESS_RUNS: usize = 1000;
 /// Seed of the robustness check.
 pub const ROBUSTNESS_SEED: u64 = 1;
 const NAMES: [&str; 5] = ["J_u", "J_peak", "J_viol", "IAE", "ISE"];
-
-/// Table I metrics as JSON.
-#[derive(Debug, Clone, Serialize)]
-pub struct MetricsJson {
-    #[serde(rename = "J_u")]
-    j_u: f64,
-    #[serde(rename = "J_peak")]
-    j_peak: f64,
-    #[serde(rename = "J_viol")]
-    j_viol: f64,
-    #[serde(rename = "IAE")]
-    iae: f64,
-    #[serde(rename = "ISE")]
-    ise: f64,
-    peak_u: f64,
-    violation_intervals: Vec<[f64; 2]>,
-}
-
-impl From<&Metrics> for MetricsJson {
-    fn from(m: &Metrics) -> Self {
-        Self {
-            j_u: m.j_u,
-            j_peak: m.j_peak,
-            j_viol: m.j_viol,
-            iae: m.iae,
-            ise: m.ise,
-            peak_u: m.peak_u,
-            violation_intervals: m.violation_intervals.clone(),
-        }
-    }
-}
 
 fn five(m: &Metrics) -> [f64; 5] {
     [m.j_u, m.j_peak, m.j_viol, m.iae, m.ise]
@@ -270,8 +238,8 @@ pub fn run(out: &Path) -> Result<()> {
         "readings": readings.iter().map(|r| serde_json::json!({
             "name": r.name,
             "description": r.description,
-            "non_ppf": MetricsJson::from(&r.non_ppf),
-            "ppf": MetricsJson::from(&r.ppf),
+            "non_ppf": TableMetrics::from(&r.non_ppf),
+            "ppf": TableMetrics::from(&r.ppf),
         })).collect::<Vec<_>>(),
         "certified_gains": &cdef.spec,
         "certified_robustness": &robust,

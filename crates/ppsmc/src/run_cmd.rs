@@ -23,7 +23,7 @@
 //! below `plant.g_min`) is a result, not an error: it is reported with its reason and
 //! the command still exits 0. Invalid scenario files exit 2.
 
-use crate::output::{fmt3, write_json, write_trace};
+use crate::output::{TableMetrics, fmt3, write_json, write_trace};
 use crate::plots::{self, Series};
 use crate::scenario::{self, Scenario};
 use anyhow::{Context, Result};
@@ -41,25 +41,9 @@ pub struct RunMetrics {
     pub x0: Vec<f64>,
     /// The outer gain k0 used (resolved from the guideline when given so).
     pub k0: f64,
-    /// J_u = int u^2 dt.
-    #[serde(rename = "J_u")]
-    pub j_u: f64,
-    /// J_peak = max |e1| / rho.
-    #[serde(rename = "J_peak")]
-    pub j_peak: f64,
-    /// J_viol = int max(0, |e1| - rho) dt.
-    #[serde(rename = "J_viol")]
-    pub j_viol: f64,
-    /// IAE = int |e1| dt.
-    #[serde(rename = "IAE")]
-    pub iae: f64,
-    /// ISE = int e1^2 dt.
-    #[serde(rename = "ISE")]
-    pub ise: f64,
-    /// max |u|.
-    pub peak_u: f64,
-    /// Intervals with |e1| > rho, s.
-    pub violation_intervals: Vec<[f64; 2]>,
+    /// J_u, J_peak, J_viol, IAE, ISE, peak_u and violation_intervals.
+    #[serde(flatten)]
+    pub table: TableMetrics,
     /// First time with |s| <= eps, s.
     pub reaching_time: Option<f64>,
     /// Why the run ended.
@@ -151,13 +135,7 @@ pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
                     },
                     x0: written.clone(),
                     k0: scn.k0(&def.spec, *x0),
-                    j_u: m.j_u,
-                    j_peak: m.j_peak,
-                    j_viol: m.j_viol,
-                    iae: m.iae,
-                    ise: m.ise,
-                    peak_u: m.peak_u,
-                    violation_intervals: m.violation_intervals.clone(),
+                    table: TableMetrics::from(m),
                     reaching_time: m.reaching_time,
                     stop: r.stop,
                     stop_description: describe_stop(scn, &r.stop),
@@ -263,12 +241,12 @@ pub fn print_table(file: &MetricsFile) {
         println!(
             "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  {}",
             k,
-            fmt3(m.j_u),
-            fmt3(m.j_peak),
-            fmt3(m.j_viol),
-            fmt3(m.iae),
-            fmt3(m.ise),
-            fmt3(m.peak_u),
+            fmt3(m.table.j_u),
+            fmt3(m.table.j_peak),
+            fmt3(m.table.j_viol),
+            fmt3(m.table.iae),
+            fmt3(m.table.ise),
+            fmt3(m.table.peak_u),
             stop
         );
     }

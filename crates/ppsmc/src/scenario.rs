@@ -981,14 +981,25 @@ impl Scenario {
         rec: &mut R,
     ) -> Result<Stop, ConfigError> {
         let law = self.law(&def.spec, x0)?;
-        Ok(simulate_into(
-            &self.plant,
-            &law,
-            &self.disturbance,
-            x0,
-            &self.sim,
-            rec,
-        ))
+        Ok(self.simulate(&law, &self.disturbance, x0, rec))
+    }
+
+    /// Simulates `law` on this scenario's plant and horizon with disturbance `signal`.
+    /// The plant and a sine disturbance are resolved to their concrete types before
+    /// the loop (static dispatch in the hot loop, the same results as dynamic).
+    pub fn simulate<C: Controller<f64>, R: Recorder>(
+        &self,
+        law: &C,
+        signal: &Signal,
+        x0: State,
+        rec: &mut R,
+    ) -> Stop {
+        let sim = &self.sim;
+        match &self.plant {
+            BuiltPlant::Oscillator(p) => simulate_signal_into(p, law, signal, x0, sim, rec),
+            BuiltPlant::Integrator(p) => simulate_signal_into(p, law, signal, x0, sim, rec),
+            BuiltPlant::Expr(p) => simulate_signal_into(p.as_ref(), law, signal, x0, sim, rec),
+        }
     }
 
     /// Runs controller `def` from x0 and returns its trace, metrics and stop reason.

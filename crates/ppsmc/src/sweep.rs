@@ -940,15 +940,8 @@ impl Sweep {
             .with_context(|| format!("building the controller for run {i}"))?;
         let mut acc = MetricsAcc::new(p.def.spec.gain.eps);
         let stop = match trace {
-            Some(t) => simulate_into(
-                &p.scn.plant,
-                &law,
-                signal,
-                x0,
-                &p.scn.sim,
-                &mut (&mut acc, t),
-            ),
-            None => fast_run(&p.scn.plant, &law, signal, x0, &p.scn.sim, &mut acc),
+            Some(t) => p.scn.simulate(&law, signal, x0, &mut (&mut acc, t)),
+            None => p.scn.simulate(&law, signal, x0, &mut acc),
         };
         let mt = acc.finish();
         let (stop_code, stop_t) = match stop {
@@ -978,66 +971,6 @@ impl Sweep {
             stop: stop_code,
             stop_t,
         })
-    }
-}
-
-/// d(t) = amplitude sin(omega t + phase), the same formula as [`Signal::Sine`], as its
-/// own type so that the hot loop needs no match on the signal's kind.
-struct SineDist {
-    amplitude: f64,
-    omega: f64,
-    phase: f64,
-}
-
-impl Disturbance for SineDist {
-    #[inline]
-    fn value(&self, t: f64) -> f64 {
-        self.amplitude * (self.omega * t + self.phase).sin()
-    }
-    fn bound(&self) -> f64 {
-        self.amplitude.abs()
-    }
-}
-
-/// [`simulate_into`] with the plant and (for a sine) the disturbance resolved to their
-/// concrete types before the loop: the same arithmetic, so the same results, without a
-/// per-step dispatch.
-fn fast_run(
-    plant: &scenario::BuiltPlant,
-    law: &ppsmc_core::law::Law<f64, ppsmc_core::ppf::ExpPpf<f64>>,
-    signal: &Signal,
-    x0: State,
-    sim: &SimConfig,
-    acc: &mut MetricsAcc,
-) -> Stop {
-    fn with_plant<P: Plant>(
-        plant: &P,
-        law: &ppsmc_core::law::Law<f64, ppsmc_core::ppf::ExpPpf<f64>>,
-        signal: &Signal,
-        x0: State,
-        sim: &SimConfig,
-        acc: &mut MetricsAcc,
-    ) -> Stop {
-        match *signal {
-            Signal::Sine {
-                amplitude,
-                omega,
-                phase,
-            } => {
-                let d = SineDist {
-                    amplitude,
-                    omega,
-                    phase,
-                };
-                simulate_into(plant, law, &d, x0, sim, acc)
-            }
-            _ => simulate_into(plant, law, signal, x0, sim, acc),
-        }
-    }
-    match plant {
-        scenario::BuiltPlant::Oscillator(o) => with_plant(o, law, signal, x0, sim, acc),
-        scenario::BuiltPlant::Integrator(i) => with_plant(i, law, signal, x0, sim, acc),
-        scenario::BuiltPlant::Expr(e) => with_plant(e.as_ref(), law, signal, x0, sim, acc),
     }
 }
 

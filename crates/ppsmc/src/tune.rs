@@ -314,7 +314,7 @@ pub fn robustness_spec(
             };
             let mut m = Lean::default();
             let stop = match scn.law(spec, x0) {
-                Ok(law) => simulate_into(&scn.plant, &law, &dist, x0, &scn.sim, &mut m),
+                Ok(law) => scn.simulate(&law, &dist, x0, &mut m),
                 Err(_) => Stop::NonFinite { t: 0.0 },
             };
             let ratio = match stop {
@@ -662,14 +662,9 @@ impl<'a> Space<'a> {
         for x0 in &self.x0s {
             let law = self.scn.law(spec, *x0).ok()?;
             let mut acc = MetricsAcc::new(spec.gain.eps);
-            let stop = simulate_into(
-                &self.scn.plant,
-                &law,
-                &self.scn.disturbance,
-                *x0,
-                &self.scn.sim,
-                &mut acc,
-            );
+            let stop = self
+                .scn
+                .simulate(&law, &self.scn.disturbance, *x0, &mut acc);
             let m = acc.finish();
             let u_ok = self.u_max.is_none_or(|u| m.peak_u <= u * (1.0 + 1e-12))
                 && (self.allow_saturation || m.saturated_fraction == 0.0);

@@ -2,40 +2,25 @@
 //! residual radius against a closed form, the reaching time against T_out on random
 //! feasible first-order designs, and a tuned design on the paper's second-order plant.
 
+#[macro_use]
+mod common;
+use common::bin;
+
 use ppsmc::check::{self, CheckReport, Condition, Design};
 use ppsmc::scenario::{self, Scenario};
 use ppsmc::tune::{self, Budget, Objective, TuneOptions};
 use ppsmc_core::prelude::*;
 use proptest::prelude::*;
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ppsmc"))
-}
 
 /// The paper's second-order plant, PPF and disturbance with the given controllers.
 fn second_order(controllers: &str, t_end: f64) -> Scenario {
     let text = format!(
-        r#"
-name = "test-second-order"
-initial = [[2.0, -0.3]]
-[plant]
-kind = "oscillator"
-wn = 2.0
-zeta = 0.15
-[disturbance]
-kind = "sine"
-amplitude = 0.25
-omega = 10.0
-[ppf]
-rho0 = 2.5
-rho_inf = 0.35
-lambda = 1.4
-[sim]
-t_end = {t_end}
-dt = 0.001
-{controllers}
-"#
+        concat!(
+            paper_second_order!("test-second-order", "{t_end}"),
+            "{controllers}\n"
+        ),
+        t_end = t_end,
+        controllers = controllers
     );
     Scenario::from_text(&text, "test").unwrap_or_else(|e| panic!("{e}"))
 }

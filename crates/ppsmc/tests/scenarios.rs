@@ -2,13 +2,13 @@
 //! and the line; expression plants equal the built-in ones; |g| below its tolerance
 //! stops a run with its reason.
 
+#[macro_use]
+mod common;
+use common::bin;
+
 use ppsmc::scenario::Scenario;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ppsmc"))
-}
+use std::process::Output;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -128,35 +128,7 @@ fn built_in_names_run_and_extra_initial_conditions_get_their_own_keys() {
 }
 
 /// A compact second-order scenario (1 s horizon) that the malformed cases edit.
-const BASE: &str = r#"name = "base"
-initial = [[2.0, -0.3]]
-
-[plant]
-kind = "oscillator"
-wn = 2.0
-zeta = 0.15
-
-[disturbance]
-kind = "sine"
-amplitude = 0.25
-omega = 10.0
-
-[ppf]
-rho0 = 2.5
-rho_inf = 0.35
-lambda = 1.4
-
-[sim]
-t_end = 1.0
-dt = 0.001
-
-[controllers.ppf]
-law = "ppf_as_written"
-c = 0.8
-u_max = 6.097
-sign = { kind = "smooth", delta = 0.01 }
-gain = { k0 = 0.8, k1 = 1.6, gamma = 0.7, eps0 = 0.3, eps = 0.01, inner = { kind = "gaussian", lambda = 0.9 } }
-"#;
+const BASE: &str = concat!(paper_second_order!("base", "1.0"), paper_ppf_controller!());
 
 /// An expression plant version of [`BASE`].
 const EXPR: &str = r#"name = "expr"

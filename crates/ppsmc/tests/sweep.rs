@@ -2,43 +2,15 @@
 //! sharding, merge equal to the unsharded sweep, draws inside their ranges, metrics equal
 //! to `ppsmc run`'s, and invalid sweeps exit 2 naming the key.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+#[macro_use]
+mod common;
+use common::bin;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ppsmc"))
-}
+use std::path::{Path, PathBuf};
+use std::process::Output;
 
 /// A short-horizon copy of the paper's second-order scenario (fast in debug builds).
-const BASE: &str = r#"name = "short"
-initial = [[2.0, -0.3]]
-
-[plant]
-kind = "oscillator"
-wn = 2.0
-zeta = 0.15
-
-[disturbance]
-kind = "sine"
-amplitude = 0.25
-omega = 10.0
-
-[ppf]
-rho0 = 2.5
-rho_inf = 0.35
-lambda = 1.4
-
-[sim]
-t_end = 0.5
-dt = 0.001
-
-[controllers.ppf]
-law = "ppf_as_written"
-c = 0.8
-u_max = 6.097
-sign = { kind = "smooth", delta = 0.01 }
-gain = { k0 = 0.8, k1 = 1.6, gamma = 0.7, eps0 = 0.3, eps = 0.01, inner = { kind = "gaussian", lambda = 0.9 } }
-"#;
+const BASE: &str = concat!(paper_second_order!("short", "0.5"), paper_ppf_controller!());
 
 const SWEEP: &str = r#"name = "t"
 base = "base.toml"

@@ -1,0 +1,37 @@
+//! Helpers shared by the CLI's integration tests.
+#![allow(dead_code, unused_macros)]
+
+use std::process::Command;
+
+/// The `ppsmc` binary under test.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ppsmc"))
+}
+
+/// TOML text of the paper's second-order plant, PPF and disturbance (no controller),
+/// as a literal: `paper_second_order!("name", "t_end")`.
+macro_rules! paper_second_order {
+    ($name:literal, $t_end:literal) => {
+        concat!(
+            "name = \"",
+            $name,
+            "\"\ninitial = [[2.0, -0.3]]\n\n[plant]\nkind = \"oscillator\"\nwn = 2.0\nzeta = 0.15\n\n",
+            "[disturbance]\nkind = \"sine\"\namplitude = 0.25\nomega = 10.0\n\n",
+            "[ppf]\nrho0 = 2.5\nrho_inf = 0.35\nlambda = 1.4\n\n",
+            "[sim]\nt_end = ",
+            $t_end,
+            "\ndt = 0.001\n"
+        )
+    };
+}
+
+/// The paper's as-written PPF-aware controller `ppf` as TOML, a literal.
+macro_rules! paper_ppf_controller {
+    () => {
+        concat!(
+            "\n[controllers.ppf]\nlaw = \"ppf_as_written\"\nc = 0.8\nu_max = 6.097\n",
+            "sign = { kind = \"smooth\", delta = 0.01 }\n",
+            "gain = { k0 = 0.8, k1 = 1.6, gamma = 0.7, eps0 = 0.3, eps = 0.01, inner = { kind = \"gaussian\", lambda = 0.9 } }\n"
+        )
+    };
+}
