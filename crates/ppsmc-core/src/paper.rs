@@ -61,3 +61,21 @@ pub fn law<T: Real>(kind: LawKind) -> Result<Law<T, ExpPpf<T>>, ConfigError> {
 pub fn oscillator<T: Real>() -> Result<Oscillator<T>, ConfigError> {
     Oscillator::new(T::lit(2.0), T::lit(0.15))
 }
+
+/// The paper's first-order hybrid gain (Fig. 1) with outer gain `k0`: k1 = 1.9,
+/// gamma = 0.7, eps0 = 0.6, eps = 0.2, mixed-power inner law a = 0.2, b = 0.5,
+/// alpha = 1.5. The paper takes k0 from the guideline k0 > dbar_xi(xi0) = 8.5875 (x0 = 3).
+pub fn first_order_gain<T: Real>(k0: T) -> HybridGainConfig<T> {
+    HybridGainConfig {
+        k0,
+        k1: T::lit(1.9),
+        gamma: T::lit(0.7),
+        eps0: T::lit(0.6),
+        eps: T::lit(0.2),
+        inner: InnerLaw::MixedPower {
+            a: T::lit(0.2),
+            b: T::lit(0.5),
+            alpha: T::lit(1.5),
+        },
+    }
+}

@@ -61,18 +61,7 @@ fn ppf_pair<T: Real>(rho0: f64, rho_inf: f64, lambda: f64) -> (ExpPpf<T>, ExpPpf
 
 /// The paper's first-order gain with k0 = 9 (> dbar_xi(xi0) = 8.5875).
 fn first_order_gain<T: Real>() -> HybridGainConfig<T> {
-    HybridGainConfig {
-        k0: T::lit(9.0),
-        k1: T::lit(1.9),
-        gamma: T::lit(0.7),
-        eps0: T::lit(0.6),
-        eps: T::lit(0.2),
-        inner: InnerLaw::MixedPower {
-            a: T::lit(0.2),
-            b: T::lit(0.5),
-            alpha: T::lit(1.5),
-        },
-    }
+    ppsmc_core::paper::first_order_gain(T::lit(9.0))
 }
 
 /// The paper's second-order gain.

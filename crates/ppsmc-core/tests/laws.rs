@@ -50,18 +50,7 @@ fn paper_cfg<T: Real>() -> LawConfig<T> {
 
 /// The paper's first-order gain with k0 = 9.
 fn first_cfg<T: Real>() -> LawConfig<T> {
-    LawConfig::new(HybridGainConfig {
-        k0: T::lit(9.0),
-        k1: T::lit(1.9),
-        gamma: T::lit(0.7),
-        eps0: T::lit(0.6),
-        eps: T::lit(0.2),
-        inner: InnerLaw::MixedPower {
-            a: T::lit(0.2),
-            b: T::lit(0.5),
-            alpha: T::lit(1.5),
-        },
-    })
+    LawConfig::new(ppsmc_core::paper::first_order_gain(T::lit(9.0)))
 }
 
 /// The paper's second-order initial measurement e(0) = [2, -0.3] with the oscillator's

@@ -45,20 +45,9 @@ both!(paper_first_order_initial_condition, first_order_initial);
 /// PAPER-NOTES item 2: a eps^g + b eps^alpha = 0.1095 (mpmath: 0.10954762341770629) for
 /// the first-order inner gain, against dbar_xi(eps) = 4.612.
 fn inner_tube_condition<T: Real>() {
-    let gain = HybridGainConfig {
-        k0: T::lit(9.0),
-        k1: T::lit(1.9),
-        gamma: T::lit(0.7),
-        eps0: T::lit(0.6),
-        eps: T::lit(0.2),
-        inner: InnerLaw::MixedPower {
-            a: T::lit(0.2),
-            b: T::lit(0.5),
-            alpha: T::lit(1.5),
-        },
-    }
-    .build()
-    .unwrap();
+    let gain = ppsmc_core::paper::first_order_gain(T::lit(9.0))
+        .build()
+        .unwrap();
     let g = gain.inner(T::lit(0.2)).to_f64_exact();
     assert!((g - 0.1095).abs() < 5e-5, "G_in(eps) = {g}");
     assert_close(g, 0.109_547_623_417_706_29, tol::<T>(1.0, 8.0), "G_in(eps)");

@@ -33,18 +33,7 @@ fn gauss_cfg<T: Real>() -> HybridGainConfig<T> {
 
 /// A valid gain with the mixed-power inner law (the paper's first-order one).
 fn mixed_cfg<T: Real>() -> HybridGainConfig<T> {
-    HybridGainConfig {
-        k0: T::lit(9.0),
-        k1: T::lit(1.9),
-        gamma: T::lit(0.7),
-        eps0: T::lit(0.6),
-        eps: T::lit(0.2),
-        inner: InnerLaw::MixedPower {
-            a: T::lit(0.2),
-            b: T::lit(0.5),
-            alpha: T::lit(1.5),
-        },
-    }
+    ppsmc_core::paper::first_order_gain(T::lit(9.0))
 }
 
 /// Which builder a table row exercises, with the one field it sets.

@@ -55,18 +55,7 @@ fn paper_law<T: Real>(kind: LawKind) -> Law<T, ExpPpf<T>> {
         law_config::<T>()
     } else {
         // Fig. 1: k0 above the guideline dbar_xi(xi0) = 8.5875 for x0 = 3.
-        LawConfig::new(HybridGainConfig {
-            k0: T::lit(9.0),
-            k1: T::lit(1.9),
-            gamma: T::lit(0.7),
-            eps0: T::lit(0.6),
-            eps: T::lit(0.2),
-            inner: InnerLaw::MixedPower {
-                a: T::lit(0.2),
-                b: T::lit(0.5),
-                alpha: T::lit(1.5),
-            },
-        })
+        LawConfig::new(ppsmc_core::paper::first_order_gain(T::lit(9.0)))
     };
     Law::new(kind, ppf, T::lit(0.8), lc).expect("paper law")
 }

@@ -3,7 +3,7 @@
 #![allow(dead_code, unused_macros)]
 
 use ppsmc_core::Real;
-use ppsmc_core::gain::{HybridGain, HybridGainConfig, InnerLaw};
+use ppsmc_core::gain::HybridGain;
 
 /// Runs a generic test body `fn body<T: Real>()` once for `f32` and once for `f64`,
 /// as two `#[test]`s in a module named `$name`.
@@ -80,18 +80,7 @@ pub fn rk4_1(y: f64, h: f64, rhs: impl Fn(f64) -> f64) -> f64 {
 /// The paper's first-order gain (Fig. 1): k1 = 1.9, eps0 = 0.6, gamma = 0.7, eps = 0.2,
 /// mixed-power inner law a = 0.2, b = 0.5, alpha = 1.5; k0 = 9 (> dbar_xi(xi0) = 8.5875).
 pub fn first_order_gain<T: Real>() -> HybridGain<T> {
-    HybridGainConfig {
-        k0: T::lit(9.0),
-        k1: T::lit(1.9),
-        gamma: T::lit(0.7),
-        eps0: T::lit(0.6),
-        eps: T::lit(0.2),
-        inner: InnerLaw::MixedPower {
-            a: T::lit(0.2),
-            b: T::lit(0.5),
-            alpha: T::lit(1.5),
-        },
-    }
-    .build()
-    .unwrap()
+    ppsmc_core::paper::first_order_gain(T::lit(9.0))
+        .build()
+        .unwrap()
 }
