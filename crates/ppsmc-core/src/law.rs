@@ -14,7 +14,7 @@
 use crate::Real;
 use crate::error::{ConfigError, Param, StepError, finite, positive};
 use crate::gain::{HybridGain, HybridGainConfig, Region};
-use crate::ppf::PerformanceFunction;
+use crate::ppf::{PerformanceFunction, PpfMemo};
 use crate::sign::SignFn;
 use crate::transform::{chi, inv_chi, xi_from_x};
 
@@ -96,13 +96,18 @@ pub struct ControlOutput<T> {
 }
 
 /// The running state of a law: none of the laws needs memory for its command, so this
-/// only records when the tube |s| <= eps was first entered.
+/// records when the tube |s| <= eps was first entered, and keeps the performance
+/// function's [`PpfMemo`] (which lets rho(t) advance by one multiplication when the law
+/// is stepped at a fixed rate). Use one state per run, stepped forward in time; a state
+/// stepped backwards or irregularly still gives exact values (it re-anchors).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LawState<T> {
     /// Steps taken.
     pub steps: u64,
     /// Time of the first step with |s| <= eps, if any.
     pub tube_entry: Option<T>,
+    /// The performance function's memo.
+    pub ppf: PpfMemo<T>,
 }
 
 impl<T: Real> LawState<T> {
@@ -200,7 +205,7 @@ impl<T: Real> LawCore<T> {
         self.u_max
     }
 
-    #[inline]
+    #[inline(always)]
     fn check(&self, m: &Measurement<T>) -> Result<(), StepError> {
         if !m.all_finite() {
             return Err(StepError::NonFiniteInput);
@@ -215,7 +220,7 @@ impl<T: Real> LawCore<T> {
 
     /// Finishes a step: `num` is g u before division by g; saturates and packs the
     /// diagnostics.
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn finish(
         &self,
@@ -287,14 +292,14 @@ impl<T: Real, P: PerformanceFunction<T>> FirstOrderPpf<T, P> {
 }
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for FirstOrderPpf<T, P> {
-    #[inline]
+    #[inline(always)]
     fn step(
         &self,
         state: &mut LawState<T>,
         m: &Measurement<T>,
     ) -> Result<ControlOutput<T>, StepError> {
         self.core.check(m)?;
-        let (rho, rho_dot) = self.ppf.eval(m.t);
+        let (rho, rho_dot) = self.ppf.eval_seq(&mut state.ppf, m.t);
         let xi = xi_from_x(m.e1, rho).map_err(outside)?;
         let psi = m.e1 / rho;
         let g = self.core.gain.eval(xi);
@@ -352,14 +357,14 @@ impl<T: Real, P: PerformanceFunction<T>> SecondOrderPpf<T, P> {
 }
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for SecondOrderPpf<T, P> {
-    #[inline]
+    #[inline(always)]
     fn step(
         &self,
         state: &mut LawState<T>,
         m: &Measurement<T>,
     ) -> Result<ControlOutput<T>, StepError> {
         self.core.check(m)?;
-        let (rho, rho_dot) = self.ppf.eval(m.t);
+        let (rho, rho_dot) = self.ppf.eval_seq(&mut state.ppf, m.t);
         let psi = m.e1 / rho;
         let s = m.e2 + self.c * psi;
         let g = self.core.gain.eval(s);
@@ -402,14 +407,14 @@ impl<T: Real, P: PerformanceFunction<T>> Baseline<T, P> {
 }
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for Baseline<T, P> {
-    #[inline]
+    #[inline(always)]
     fn step(
         &self,
         state: &mut LawState<T>,
         m: &Measurement<T>,
     ) -> Result<ControlOutput<T>, StepError> {
         self.core.check(m)?;
-        let (rho, rho_dot) = self.ppf.eval(m.t);
+        let (rho, rho_dot) = self.ppf.eval_seq(&mut state.ppf, m.t);
         let s = m.e2 + self.c * m.e1;
         let g = self.core.gain.eval(s);
         let num = -m.f - self.c * m.e2 - g.gain * self.core.sign.eval(s);
@@ -463,14 +468,14 @@ impl<T: Real, P: PerformanceFunction<T>> BarrierPpf<T, P> {
 }
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for BarrierPpf<T, P> {
-    #[inline]
+    #[inline(always)]
     fn step(
         &self,
         state: &mut LawState<T>,
         m: &Measurement<T>,
     ) -> Result<ControlOutput<T>, StepError> {
         self.core.check(m)?;
-        let (rho, rho_dot) = self.ppf.eval(m.t);
+        let (rho, rho_dot) = self.ppf.eval_seq(&mut state.ppf, m.t);
         let xi = xi_from_x(m.e1, rho).map_err(outside)?;
         let psi = m.e1 / rho;
         let s = m.e2 + self.c * xi;
@@ -555,7 +560,7 @@ impl<T: Real, P: PerformanceFunction<T>> Law<T, P> {
 }
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for Law<T, P> {
-    #[inline]
+    #[inline(always)]
     fn step(
         &self,
         state: &mut LawState<T>,

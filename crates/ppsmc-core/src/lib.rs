@@ -63,7 +63,7 @@ pub mod prelude {
         BarrierPpf, Baseline, ControlOutput, Controller, FirstOrderPpf, Law, LawConfig, LawCore,
         LawKind, LawState, Measurement, Oscillator, SecondOrderPpf,
     };
-    pub use crate::ppf::{ExpPpf, ExpPpfConfig, PerformanceFunction};
+    pub use crate::ppf::{ExpPpf, ExpPpfConfig, PerformanceFunction, PpfMemo};
     pub use crate::sign::SignFn;
     pub use crate::transform::{chi, dbar_xi, inv_chi, psi, psi_prime, xi_from_x};
 }

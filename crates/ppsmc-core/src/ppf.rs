@@ -20,6 +20,56 @@ pub trait PerformanceFunction<T: Real> {
     fn eval(&self, t: T) -> (T, T) {
         (self.rho(t), self.rho_dot(t))
     }
+    /// [`eval`](Self::eval) for a caller that steps through time in order, with `memo`
+    /// (kept in the law's [`LawState`](crate::law::LawState)) holding what the previous
+    /// call learned. The default ignores the memo; [`ExpPpf`] uses it to replace the
+    /// exponential by one multiplication on a fixed time step.
+    #[inline]
+    fn eval_seq(&self, memo: &mut PpfMemo<T>, t: T) -> (T, T) {
+        let _ = memo;
+        self.eval(t)
+    }
+}
+
+/// What a performance function remembers between the calls of
+/// [`PerformanceFunction::eval_seq`]: the last time and value, and the step and decay
+/// factor of a fixed time step once two calls have shown one.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PpfMemo<T> {
+    t: T,
+    w: T,
+    h: T,
+    q: T,
+    since_anchor: u32,
+    has_prev: bool,
+    has_step: bool,
+}
+
+impl<T: Real> PpfMemo<T> {
+    /// Calls between exact evaluations: 64 in f64, whose products then stay within
+    /// about 64 ulps (1e-14) of the exact value; 1 (every call exact, the memo unused)
+    /// in f32, where 64 products could drift by 4e-6, enough to move the barrier law's
+    /// erfinv near the boundary.
+    #[inline]
+    pub fn anchor_every() -> u32 {
+        if T::epsilon() < T::lit(1e-10) { 64 } else { 1 }
+    }
+
+    /// Whether `h_now` is the remembered step, to within the rounding of `t`'s grid
+    /// (4 ulps of t, plus 1e-9 h).
+    #[inline]
+    fn same_step(&self, h_now: T, t: T) -> bool {
+        let tol = self.h * T::lit(1e-9) + T::lit(4.0) * T::epsilon() * t.abs();
+        (h_now - self.h).abs() <= tol
+    }
+}
+
+impl<T: Real> ExpPpf<T> {
+    /// w(t) = (rho0 - rho_inf) e^{-lambda t}.
+    #[inline]
+    fn w(&self, t: T) -> T {
+        (self.rho0 - self.rho_inf) * (-self.lambda * t).exp()
+    }
 }
 
 /// Parameters of the exponential performance function (`eq:rho`):
@@ -104,7 +154,49 @@ impl<T: Real> PerformanceFunction<T> for ExpPpf<T> {
     }
     #[inline]
     fn eval(&self, t: T) -> (T, T) {
-        let w = (self.rho0 - self.rho_inf) * (-self.lambda * t).exp();
+        let w = self.w(t);
         (w + self.rho_inf, -self.lambda * w)
+    }
+    /// On a fixed step h, w(t + h) = w(t) q with q = e^{-lambda h}: one multiplication
+    /// instead of an exponential. Every [`PpfMemo::anchor_every`] calls, and whenever the step
+    /// changes (or time goes backwards), w is recomputed exactly, so the rounding of the
+    /// products cannot build up: between anchors the relative error is at most about
+    /// 64 ulps in f64 (a test bounds it by 1e-13 on a 10^6-step grid); f32 evaluates
+    /// exactly every time.
+    #[inline]
+    fn eval_seq(&self, memo: &mut PpfMemo<T>, t: T) -> (T, T) {
+        let every = PpfMemo::<T>::anchor_every();
+        if every == 1 {
+            return self.eval(t);
+        }
+        let h_now = t - memo.t;
+        let w = if memo.has_step && memo.since_anchor < every && memo.same_step(h_now, t) {
+            memo.since_anchor += 1;
+            memo.w * memo.q
+        } else {
+            self.anchor(memo, t, h_now)
+        };
+        memo.t = t;
+        memo.w = w;
+        (w + self.rho_inf, -self.lambda * w)
+    }
+}
+
+impl<T: Real> ExpPpf<T> {
+    /// The exact w(t); learns the step h_now (and its factor q) when it is new.
+    #[cold]
+    fn anchor(&self, memo: &mut PpfMemo<T>, t: T, h_now: T) -> T {
+        if memo.has_prev && h_now > T::zero() && h_now.is_finite() {
+            if !(memo.has_step && memo.same_step(h_now, t)) {
+                memo.h = h_now;
+                memo.q = (-self.lambda * h_now).exp();
+                memo.has_step = true;
+            }
+        } else {
+            memo.has_step = false;
+        }
+        memo.has_prev = t.is_finite();
+        memo.since_anchor = 1;
+        self.w(t)
     }
 }

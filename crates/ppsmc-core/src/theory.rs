@@ -64,6 +64,9 @@ pub fn mixed_power_root<T: Real>(a: T, b: T, gamma: T, alpha: T, dbar: T) -> Opt
         return None;
     }
     let g = |r: T| a * r.powf(gamma) + b * r.powf(alpha) - dbar;
+    // Bracket the root within one octave [lo, hi = 2 lo] first (doubling up or halving
+    // down), so that bisection reaches full precision for roots of any magnitude (a
+    // bracket [0, 1] needs ~1100 halvings for a root near 1e-300).
     let mut hi = T::one();
     let mut guard = 0;
     while g(hi) < T::zero() {
@@ -73,7 +76,12 @@ pub fn mixed_power_root<T: Real>(a: T, b: T, gamma: T, alpha: T, dbar: T) -> Opt
             return None;
         }
     }
-    Some(bisect(g, T::zero(), hi))
+    let mut lo = hi / T::lit(2.0);
+    while lo > T::zero() && g(lo) >= T::zero() {
+        hi = lo;
+        lo = lo / T::lit(2.0);
+    }
+    Some(bisect(g, lo, hi))
 }
 
 /// The residual radius of Lemma 1 (`eq:residual_general`):

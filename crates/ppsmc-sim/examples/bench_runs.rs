@@ -2,7 +2,7 @@
 //! Euler) for the non-PPF baseline and the PPF-aware law as written, on one thread and
 //! on all threads (independent runs on `available_parallelism` scoped threads), with
 //! the metrics of each, printed as one JSON object (read by `bench/compare/compare.py`).
-//! Each run is `simulate_into` with the online metrics, as a sweep does it.
+//! Each run is `simulate_signal_into` with the online metrics, as a sweep does it.
 //!
 //! `cargo run --release -p ppsmc-sim --example bench_runs [-- REPEATS]`
 use std::hint::black_box;
@@ -19,7 +19,7 @@ fn paper_law(kind: LawKind) -> Result<Law<f64, ExpPpf<f64>>, ConfigError> {
 /// One paper run with the online metrics.
 fn one_run(plant: &OscillatorPlant, law: &Law<f64, ExpPpf<f64>>, dist: &Signal) -> f64 {
     let mut acc = MetricsAcc::new(0.01);
-    let s = simulate_into(
+    let s = simulate_signal_into(
         black_box(plant),
         black_box(law),
         dist,
@@ -53,7 +53,7 @@ fn main() -> Result<(), ConfigError> {
     ] {
         let law = paper_law(kind)?;
         let mut acc = MetricsAcc::new(0.01);
-        let stop = simulate_into(&plant, &law, &dist, [2.0, -0.3], &cfg, &mut acc);
+        let stop = simulate_signal_into(&plant, &law, &dist, [2.0, -0.3], &cfg, &mut acc);
         let m = acc.finish();
         // Timed runs: the loop with the online metrics (what a sweep does), in batches of
         // 10 runs so that the clock's resolution does not matter.

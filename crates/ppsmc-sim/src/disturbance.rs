@@ -9,6 +9,36 @@ pub trait Disturbance {
     fn value(&self, t: f64) -> f64;
     /// A bound d_max with |d(t)| <= d_max for all t.
     fn bound(&self) -> f64;
+    /// The values d(t_k) on the simulation grid t_k = k dt, k = 0, 1, 2, ..., one per
+    /// call of [`GridSignal::next_value`]. The default evaluates `value(k dt)`; a sine
+    /// overrides it with a rotation that costs a few multiplications instead of a
+    /// `sin` (see [`SineGrid`]).
+    fn on_grid(&self, dt: f64) -> impl GridSignal + '_ {
+        Sampled { d: self, dt, k: 0 }
+    }
+}
+
+/// A disturbance read in time order on a fixed grid (see [`Disturbance::on_grid`]).
+pub trait GridSignal {
+    /// d(t_k) for the next k (starting at k = 0).
+    fn next_value(&mut self) -> f64;
+}
+
+/// The default grid reader: `value(k dt)`.
+#[derive(Debug, Clone)]
+pub struct Sampled<'a, D: ?Sized> {
+    d: &'a D,
+    dt: f64,
+    k: u64,
+}
+
+impl<D: Disturbance + ?Sized> GridSignal for Sampled<'_, D> {
+    #[inline]
+    fn next_value(&mut self) -> f64 {
+        let t = self.k as f64 * self.dt;
+        self.k += 1;
+        self.d.value(t)
+    }
 }
 
 /// The built-in disturbances.
@@ -87,6 +117,31 @@ impl Disturbance for Signal {
             Signal::Random(r) => r.bound,
         }
     }
+    fn on_grid(&self, dt: f64) -> impl GridSignal + '_ {
+        match self.as_sine() {
+            Some(sine) => SignalGrid::Sine(sine.grid(dt)),
+            None => SignalGrid::Value(Sampled { d: self, dt, k: 0 }),
+        }
+    }
+}
+
+/// [`Signal`]'s grid reader: a rotation for a sine, `value(k dt)` otherwise.
+#[derive(Debug, Clone)]
+pub enum SignalGrid<'a> {
+    /// A sine.
+    Sine(SineGrid),
+    /// Any other signal.
+    Value(Sampled<'a, Signal>),
+}
+
+impl GridSignal for SignalGrid<'_> {
+    #[inline]
+    fn next_value(&mut self) -> f64 {
+        match self {
+            SignalGrid::Sine(g) => g.next_value(),
+            SignalGrid::Value(g) => g.next_value(),
+        }
+    }
 }
 
 impl Signal {
@@ -122,10 +177,67 @@ pub struct Sine {
 impl Disturbance for Sine {
     #[inline]
     fn value(&self, t: f64) -> f64 {
-        self.amplitude * (self.omega * t + self.phase).sin()
+        self.amplitude * libm::sin(self.omega * t + self.phase)
     }
     fn bound(&self) -> f64 {
         self.amplitude.abs()
+    }
+    fn on_grid(&self, dt: f64) -> impl GridSignal + '_ {
+        self.grid(dt)
+    }
+}
+
+impl Sine {
+    /// The grid reader of this sine with step `dt`.
+    pub fn grid(&self, dt: f64) -> SineGrid {
+        let (sd, cd) = libm::sincos(self.omega * dt);
+        SineGrid {
+            sine: *self,
+            dt,
+            k: 0,
+            s: 0.0,
+            c: 1.0,
+            sd,
+            cd,
+        }
+    }
+}
+
+/// A sine read on the grid t_k = k dt by rotation: (sin, cos) of the phase
+/// theta_k = omega t_k + phase advance by the fixed rotation through omega dt (four
+/// multiplications), and every [`SineGrid::ANCHOR`] steps they are recomputed exactly
+/// from theta_k with `libm::sincos`, so that rounding cannot build up. At the anchors the
+/// value is bit-identical to [`Sine::value`]; between them it differs by at most a few
+/// ulps times the steps since the anchor (a test bounds it by 1e-13 |amplitude|).
+#[derive(Debug, Clone)]
+pub struct SineGrid {
+    sine: Sine,
+    dt: f64,
+    k: u64,
+    s: f64,
+    c: f64,
+    sd: f64,
+    cd: f64,
+}
+
+impl SineGrid {
+    /// Steps between exact evaluations (a power of two).
+    pub const ANCHOR: u64 = 64;
+}
+
+impl GridSignal for SineGrid {
+    #[inline]
+    fn next_value(&mut self) -> f64 {
+        if self.k % Self::ANCHOR == 0 {
+            let t = self.k as f64 * self.dt;
+            (self.s, self.c) = libm::sincos(self.sine.omega * t + self.sine.phase);
+        } else {
+            let (s, c) = (self.s, self.c);
+            self.s = s * self.cd + c * self.sd;
+            self.c = c * self.cd - s * self.sd;
+        }
+        self.k += 1;
+        self.sine.amplitude * self.s
     }
 }
 
@@ -182,5 +294,8 @@ impl<D: Disturbance + ?Sized> Disturbance for &D {
     }
     fn bound(&self) -> f64 {
         (**self).bound()
+    }
+    fn on_grid(&self, dt: f64) -> impl GridSignal + '_ {
+        (**self).on_grid(dt)
     }
 }

@@ -25,7 +25,7 @@ pub mod trace;
 
 /// The items most runs need.
 pub mod prelude {
-    pub use crate::disturbance::{Disturbance, RandomSignal, Signal, Sine};
+    pub use crate::disturbance::{Disturbance, GridSignal, RandomSignal, Signal, Sine};
     pub use crate::metrics::{Metrics, MetricsAcc, metrics};
     pub use crate::plant::{FnPlant, Integrator1, Order, OscillatorPlant, Plant, State};
     pub use crate::simulate::{

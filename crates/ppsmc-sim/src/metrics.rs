@@ -89,7 +89,7 @@ impl MetricsAcc {
 }
 
 impl Recorder for MetricsAcc {
-    #[inline]
+    #[inline(always)]
     fn record(&mut self, r: &Row) {
         let m = &mut self.m;
         let a = r.e1.abs();

@@ -5,7 +5,7 @@
 //! [t_k, t_{k+1}) (zero-order hold); the disturbance is evaluated wherever the
 //! integrator needs it. The physical state is integrated, never only xi.
 
-use crate::disturbance::Disturbance;
+use crate::disturbance::{Disturbance, GridSignal};
 use crate::plant::{Plant, State};
 use crate::trace::{Recorder, Row, Trace};
 use ppsmc_core::law::{ControlOutput, Controller, LawState, Measurement};
@@ -235,7 +235,7 @@ fn rk4<F: Fn(f64, &State) -> State>(t: f64, x: &State, h: f64, f: F) -> State {
 
 /// Advances the plant by one step with u held, d(t) given at t (used by Euler).
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub fn advance<P: Plant, D: Disturbance>(
     integrator: Integrator,
     plant: &P,
@@ -247,21 +247,32 @@ pub fn advance<P: Plant, D: Disturbance>(
     dt: f64,
 ) -> State {
     match integrator {
-        Integrator::Euler => add(x, dt, &plant.deriv(t, x, u, d_t)),
+        Integrator::Euler => euler_step(plant, t, x, u, d_t, dt),
         Integrator::Rk4 => {
-            // d is needed at t (given), t + dt/2 (twice) and t + dt.
-            let h2 = 0.5 * dt;
-            let d_mid = dist.value(t + h2);
-            let k1 = plant.deriv(t, x, u, d_t);
-            let k2 = plant.deriv(t + h2, &add(x, h2, &k1), u, d_mid);
-            let k3 = plant.deriv(t + h2, &add(x, h2, &k2), u, d_mid);
-            let k4 = plant.deriv(t + dt, &add(x, dt, &k3), u, dist.value(t + dt));
-            [
-                x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-                x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-            ]
+            let d = [d_t, dist.value(t + 0.5 * dt), dist.value(t + dt)];
+            rk4_step(plant, t, x, u, d, dt)
         }
     }
+}
+
+/// One Euler step with u and d held.
+#[inline(always)]
+fn euler_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: f64, dt: f64) -> State {
+    add(x, dt, &plant.deriv(t, x, u, d))
+}
+
+/// One RK4 step with u held; d = [d(t), d(t + dt/2), d(t + dt)].
+#[inline(always)]
+fn rk4_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: [f64; 3], dt: f64) -> State {
+    let h2 = 0.5 * dt;
+    let k1 = plant.deriv(t, x, u, d[0]);
+    let k2 = plant.deriv(t + h2, &add(x, h2, &k1), u, d[1]);
+    let k3 = plant.deriv(t + h2, &add(x, h2, &k2), u, d[1]);
+    let k4 = plant.deriv(t + dt, &add(x, dt, &k3), u, d[2]);
+    [
+        x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+    ]
 }
 
 /// Runs the closed loop from x0 over the horizon, feeding every row to `rec`.
@@ -288,6 +299,12 @@ where
         return Stop::NonFinite { t: 0.0 };
     }
     let mut st = LawState::default();
+    // d is read on the grid in time order: at t_k for Euler, and on the half-step grid
+    // (t_k, t_k + dt/2, t_{k+1}) for RK4; (2k) (dt/2) = k dt exactly, so both grids
+    // share the points t_k.
+    let rk4 = cfg.integrator == Integrator::Rk4;
+    let mut d_grid = dist.on_grid(if rk4 { 0.5 * dt } else { dt });
+    let mut d = d_grid.next_value();
     for k in 0..=n {
         let t = k as f64 * dt;
         let (f, g) = plant.model(t, &x);
@@ -306,12 +323,19 @@ where
                 return stop;
             }
         };
-        let d = dist.value(t);
         rec.record(&row(t, &x, &out, out.xi, d));
         if k == n {
             break;
         }
-        x = advance(cfg.integrator, plant, dist, t, &x, out.u, d, dt);
+        if rk4 {
+            let d_mid = d_grid.next_value();
+            let d_end = d_grid.next_value();
+            x = rk4_step(plant, t, &x, out.u, [d, d_mid, d_end], dt);
+            d = d_end;
+        } else {
+            x = euler_step(plant, t, &x, out.u, d, dt);
+            d = d_grid.next_value();
+        }
         if !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }

@@ -56,6 +56,9 @@ fn run<T: Real>(kind: LawKind, c: f64, to_t: impl Fn(f64) -> T) -> (Vec<f64>, Me
     let mut acc = MetricsAcc::new(0.01);
     let mut us = Vec::with_capacity(n + 1);
     let mut st = LawState::default();
+    // The f64 envelope of the metrics and d(t_k), read on the grid as the library does.
+    let mut memo = PpfMemo::default();
+    let mut d_grid = dist.on_grid(dt);
     let mut x = [2.0, -0.3];
     for k in 0..=n {
         let t = k as f64 * dt;
@@ -69,7 +72,7 @@ fn run<T: Real>(kind: LawKind, c: f64, to_t: impl Fn(f64) -> T) -> (Vec<f64>, Me
             )
         });
         let u = out.u.to_f64_exact();
-        let d = dist.value(t);
+        let d = d_grid.next_value();
         acc.record(&Row {
             t,
             e1: x[0],
@@ -78,7 +81,7 @@ fn run<T: Real>(kind: LawKind, c: f64, to_t: impl Fn(f64) -> T) -> (Vec<f64>, Me
             u_unsat: out.u_unsat.to_f64_exact(),
             s: out.s.to_f64_exact(),
             xi: out.xi.map(Real::to_f64_exact),
-            rho: ppf64.rho(t),
+            rho: ppf64.eval_seq(&mut memo, t).0,
             gain: out.gain.to_f64_exact(),
             region: out.region,
             saturated: out.saturated,

@@ -1,11 +1,13 @@
 //! `ppsmc bench [--json]`: how fast the paper's second-order scenario runs on this
 //! machine, for each second-order law, with Euler and RK4.
 //!
-//! The scenario is the paper's (oscillator wn = 2, zeta = 0.15, e(0) = [2, -0.3], PPF
+//! What is timed is the path every command takes: the built-in scenario
+//! `paper-second-order` (oscillator wn = 2, zeta = 0.15, e(0) = [2, -0.3], PPF
 //! (2.5, 0.35, 1.4), k0 = 0.8, k1 = 1.6, gamma = 0.7, eps0 = 0.3, eps = 0.01, Gaussian
 //! Lambda = 0.9, c = 0.8, smoothed sign delta = 0.01, u_max = 6.097,
-//! d = 0.25 sin(10 t), T = 10 s, dt = 1e-3: 10^4 steps). Each run is what a sweep does:
-//! `simulate_into` with the online metrics, no trace.
+//! d = 0.25 sin(10 t), T = 10 s, dt = 1e-3: 10^4 steps), with a third controller, the
+//! barrier law with the same gains, and `Scenario::run_into` with the online metrics and
+//! no trace, as `ppsmc sweep` runs it (the law is built and validated in each run).
 //!
 //! - One thread: batches of runs timed back to back; ns per step = batch time / (runs x
 //!   steps); runs per second = 1 / time per run.
@@ -20,10 +22,11 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use ppsmc_core::prelude::*;
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
+
+use crate::scenario::{self, ControllerDef};
 
 /// One measured case.
 #[derive(Debug, Clone, Serialize)]
@@ -46,48 +49,48 @@ struct Report {
     cases: Vec<Case>,
 }
 
-const LAWS: [LawKind; 3] = [
-    LawKind::Baseline,
-    LawKind::SecondOrderPpf,
-    LawKind::BarrierPpf,
-];
+/// The barrier law with the paper's gains, added to the built-in scenario's two.
+const BARRIER: &str = r#"
+[controllers.ppf_barrier]
+label = "PPF barrier (paper gains)"
+law = "ppf_barrier"
+c = 0.8
+u_max = 6.097
+sign = { kind = "smooth", delta = 0.01 }
+gain = { k0 = 0.8, k1 = 1.6, gamma = 0.7, eps0 = 0.3, eps = 0.01, inner = { kind = "gaussian", lambda = 0.9 } }
+"#;
 
-/// The paper's second-order law of `kind` (c = 0.8, matched peak u_max = 6.097).
-fn paper_law(kind: LawKind) -> Result<Law<f64, ExpPpf<f64>>> {
-    Ok(ppsmc_core::paper::law(kind)?)
+/// The built-in paper scenario with the barrier controller and `integrator`.
+fn paper_scenario(integrator: Integrator) -> Result<scenario::Scenario> {
+    let (_, text) = scenario::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "paper-second-order")
+        .context("the built-in scenario paper-second-order is missing")?;
+    let text = format!("{text}{BARRIER}");
+    let mut sc = scenario::Scenario::from_text(&text, "paper-second-order (bench)")
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    sc.sim.integrator = integrator;
+    Ok(sc)
 }
 
-struct Scenario {
-    plant: OscillatorPlant,
-    law: Law<f64, ExpPpf<f64>>,
-    dist: Signal,
-    cfg: SimConfig,
+/// One controller of the scenario, ready to run.
+struct Bench<'a> {
+    sc: &'a scenario::Scenario,
+    def: &'a ControllerDef,
+    x0: State,
 }
 
-impl Scenario {
-    fn new(kind: LawKind, integrator: Integrator) -> Result<Self> {
-        Ok(Self {
-            plant: OscillatorPlant::new(2.0, 0.15)?,
-            law: paper_law(kind)?,
-            dist: Signal::paper(),
-            cfg: SimConfig {
-                integrator,
-                ..SimConfig::default()
-            },
-        })
-    }
+impl Bench<'_> {
     /// One run with the online metrics; returns J_u so that nothing is optimised away.
     #[inline]
     fn run(&self) -> (Stop, f64) {
-        let mut acc = MetricsAcc::new(0.01);
-        let stop = simulate_into(
-            black_box(&self.plant),
-            black_box(&self.law),
-            &self.dist,
-            black_box([2.0, -0.3]),
-            &self.cfg,
-            &mut acc,
-        );
+        let mut acc = MetricsAcc::new(self.def.spec.gain.eps);
+        // `measure` builds the law once before timing, so this cannot fail; if it did,
+        // the run would count as not completed.
+        let stop = self
+            .sc
+            .run_into(black_box(self.def), black_box(self.x0), &mut acc)
+            .unwrap_or(Stop::NonFinite { t: 0.0 });
         (stop, acc.finish().j_u)
     }
 }
@@ -109,7 +112,7 @@ const REPEATS: usize = 51;
 const TARGET: Duration = Duration::from_millis(2);
 
 /// Seconds per run: median over repeats of a batch of `batch` runs on this thread.
-fn one_thread(sc: &Scenario, batch: usize) -> f64 {
+fn one_thread(sc: &Bench, batch: usize) -> f64 {
     let per_run: Vec<f64> = (0..REPEATS)
         .map(|_| {
             let t0 = Instant::now();
@@ -123,7 +126,7 @@ fn one_thread(sc: &Scenario, batch: usize) -> f64 {
 }
 
 /// Wall seconds per run: median over repeats of `batch` runs spread over the pool.
-fn all_threads(sc: &Scenario, batch: usize) -> f64 {
+fn all_threads(sc: &Bench, batch: usize) -> f64 {
     let per_run: Vec<f64> = (0..REPEATS)
         .map(|_| {
             let t0 = Instant::now();
@@ -139,16 +142,23 @@ fn measure() -> Result<Vec<Case>> {
     let threads = rayon::current_num_threads().max(1);
     let mut cases = Vec::new();
     for integrator in [Integrator::Euler, Integrator::Rk4] {
-        for kind in LAWS {
-            let sc = Scenario::new(kind, integrator)?;
-            let steps = sc.cfg.steps() as f64;
-            // Check the run completes, warm up, and size the batches.
+        let scen = paper_scenario(integrator)?;
+        let x0 = *scen
+            .initial
+            .first()
+            .context("the paper scenario has no initial state")?;
+        let steps = scen.sim.steps() as f64;
+        for def in &scen.controllers {
+            let law = def.spec.law.kind().name();
+            // Check the law builds and the run completes, warm up, and size the batches.
+            scen.law(&def.spec, x0)
+                .map_err(|e| anyhow::anyhow!("controllers.{}: {e}", def.key))?;
+            let sc = Bench { sc: &scen, def, x0 };
             let t0 = Instant::now();
             let (stop, _) = sc.run();
             if !stop.completed() {
                 bail!(
-                    "{} with {}: the paper run did not complete: {}",
-                    kind.name(),
+                    "{law} with {}: the paper run did not complete: {}",
                     integrator.name(),
                     stop.describe()
                 );
@@ -162,7 +172,7 @@ fn measure() -> Result<Vec<Case>> {
             let s1 = one_thread(&sc, batch);
             cases.push(Case {
                 name: name.clone(),
-                law: kind.name(),
+                law,
                 threads: 1,
                 ns_per_step: s1 * 1e9 / steps,
                 runs_per_s: 1.0 / s1,
@@ -170,7 +180,7 @@ fn measure() -> Result<Vec<Case>> {
             let sn = all_threads(&sc, (2 * batch * threads).max(4 * threads));
             cases.push(Case {
                 name,
-                law: kind.name(),
+                law,
                 threads,
                 ns_per_step: sn * 1e9 / steps,
                 runs_per_s: 1.0 / sn,
