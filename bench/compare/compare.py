@@ -59,7 +59,10 @@ METRICS = ("J_u", "J_peak", "J_viol", "IAE", "ISE", "peak_u")
 LAWS = ("non_ppf", "ppf_as_written")
 
 # Tolerances of the metric check (relative, with an absolute floor for values near 0).
-TOL_SAME_MAP = 1e-9  # the same Euler/ZOH map on the same grid: only rounding differs
+# The same Euler/ZOH map on the same grid: only rounding differs (ppsmc reads the sine
+# disturbance by rotation and advances rho by its decay factor, both re-anchored every
+# 64 steps and within 1e-13 of sin/exp; measured metric differences about 5e-15).
+TOL_SAME_MAP = 1e-9
 # Continuous time (the law inside the ODE, no hold, adaptive steps) against Euler with
 # the command held: an O(dt) modelling difference plus the solver tolerance; J_u is the
 # most sensitive (the smoothed sign's boundary layer delta = 0.01 amplifies it), and

@@ -6,7 +6,7 @@
 //!   the law's own 10 s paper run in turn (so the gain regions and the saturation are
 //!   visited as in a real run).
 //! - `sim_step/<integrator>/<law>`: a whole paper second-order run with the [`Discard`]
-//!   recorder; the throughput line gives the steps per second (ns per step =
+//!   recorder, through `simulate_signal_into` (the path of every CLI command); the throughput line gives the steps per second (ns per step =
 //!   1e3 / Melem/s).
 //! - `paper_run/<law>/<recorder>`: one full paper second-order run (10 s, 10^4 steps)
 //!   with the online metrics (what a sweep does) or the whole trace.
@@ -18,25 +18,6 @@ use std::time::Duration;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ppsmc_core::prelude::*;
 use ppsmc_sim::prelude::*;
-
-/// The paper's second-order gains, smoothed sign and matched peak u_max = 6.097.
-fn law_config<T: Real>() -> LawConfig<T> {
-    let gain = HybridGainConfig {
-        k0: T::lit(0.8),
-        k1: T::lit(1.6),
-        gamma: T::lit(0.7),
-        eps0: T::lit(0.3),
-        eps: T::lit(0.01),
-        inner: InnerLaw::Gaussian {
-            lambda: T::lit(0.9),
-        },
-    };
-    LawConfig::new(gain)
-        .with_sign(SignFn::Smooth {
-            delta: T::lit(0.01),
-        })
-        .with_u_max(Some(T::lit(6.097)))
-}
 
 /// The paper's second-order laws (c = 0.8) and the first-order law of Fig. 1 (x0 = 3).
 fn paper_law<T: Real>(kind: LawKind) -> Law<T, ExpPpf<T>> {
@@ -52,7 +33,7 @@ fn paper_law<T: Real>(kind: LawKind) -> Law<T, ExpPpf<T>> {
     })
     .expect("paper PPF");
     let lc = if kind.second_order() {
-        law_config::<T>()
+        ppsmc_core::paper::law_config::<T>()
     } else {
         // Fig. 1: k0 above the guideline dbar_xi(xi0) = 8.5875 for x0 = 3.
         LawConfig::new(ppsmc_core::paper::first_order_gain(T::lit(9.0)))
@@ -148,7 +129,7 @@ fn sim_step(c: &mut Criterion) {
             let law = paper_law::<f64>(kind);
             g.bench_function(format!("{}/{}", integrator.name(), kind.name()), |b| {
                 b.iter(|| {
-                    simulate_into(
+                    simulate_signal_into(
                         black_box(&plant),
                         black_box(&law),
                         &dist,
@@ -173,7 +154,7 @@ fn paper_run(c: &mut Criterion) {
         g.bench_function(format!("{}/metrics", kind.name()), |b| {
             b.iter(|| {
                 let mut acc = MetricsAcc::new(0.01);
-                let stop = simulate_into(
+                let stop = simulate_signal_into(
                     black_box(&plant),
                     black_box(&law),
                     &dist,

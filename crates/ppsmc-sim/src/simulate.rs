@@ -2,8 +2,9 @@
 //!
 //! N = round(T / dt) steps; t_k is computed as k dt (no drift from summing dt). The
 //! controller is evaluated once per step at t_k and its command is held over
-//! [t_k, t_{k+1}) (zero-order hold); the disturbance is evaluated wherever the
-//! integrator needs it. The physical state is integrated, never only xi.
+//! [t_k, t_{k+1}) (zero-order hold); the disturbance is read wherever the integrator
+//! needs it, in time order on the grid ([`Disturbance::on_grid`]: t_k for Euler, the
+//! half-step grid for RK4). The physical state is integrated, never only xi.
 
 use crate::disturbance::{Disturbance, GridSignal};
 use crate::plant::{Plant, State};
