@@ -111,9 +111,32 @@ fn median(mut v: Vec<f64>) -> f64 {
 const REPEATS: usize = 51;
 const TARGET: Duration = Duration::from_millis(2);
 
+/// How much to measure: the defaults, or `--quick`.
+#[derive(Debug, Clone, Copy)]
+struct Effort {
+    repeats: usize,
+    target: Duration,
+}
+
+impl Effort {
+    fn new(quick: bool) -> Self {
+        if quick {
+            Self {
+                repeats: 5,
+                target: Duration::ZERO,
+            }
+        } else {
+            Self {
+                repeats: REPEATS,
+                target: TARGET,
+            }
+        }
+    }
+}
+
 /// Seconds per run: median over repeats of a batch of `batch` runs on this thread.
-fn one_thread(sc: &Bench, batch: usize) -> f64 {
-    let per_run: Vec<f64> = (0..REPEATS)
+fn one_thread(sc: &Bench, batch: usize, repeats: usize) -> f64 {
+    let per_run: Vec<f64> = (0..repeats)
         .map(|_| {
             let t0 = Instant::now();
             for _ in 0..batch {
@@ -126,8 +149,8 @@ fn one_thread(sc: &Bench, batch: usize) -> f64 {
 }
 
 /// Wall seconds per run: median over repeats of `batch` runs spread over the pool.
-fn all_threads(sc: &Bench, batch: usize) -> f64 {
-    let per_run: Vec<f64> = (0..REPEATS)
+fn all_threads(sc: &Bench, batch: usize, repeats: usize) -> f64 {
+    let per_run: Vec<f64> = (0..repeats)
         .map(|_| {
             let t0 = Instant::now();
             let s: f64 = (0..batch).into_par_iter().map(|_| sc.run().1).sum();
@@ -138,7 +161,7 @@ fn all_threads(sc: &Bench, batch: usize) -> f64 {
     median(per_run)
 }
 
-fn measure() -> Result<Vec<Case>> {
+fn measure(effort: Effort) -> Result<Vec<Case>> {
     let threads = rayon::current_num_threads().max(1);
     let mut cases = Vec::new();
     for integrator in [Integrator::Euler, Integrator::Rk4] {
@@ -167,9 +190,9 @@ fn measure() -> Result<Vec<Case>> {
                 black_box(sc.run());
             }
             let first = t0.elapsed().as_secs_f64() / 4.0;
-            let batch = ((TARGET.as_secs_f64() / first.max(1e-7)) as usize).clamp(1, 10_000);
+            let batch = ((effort.target.as_secs_f64() / first.max(1e-7)) as usize).clamp(1, 10_000);
             let name = format!("paper_second_order/{}", integrator.name());
-            let s1 = one_thread(&sc, batch);
+            let s1 = one_thread(&sc, batch, effort.repeats);
             cases.push(Case {
                 name: name.clone(),
                 law,
@@ -177,7 +200,7 @@ fn measure() -> Result<Vec<Case>> {
                 ns_per_step: s1 * 1e9 / steps,
                 runs_per_s: 1.0 / s1,
             });
-            let sn = all_threads(&sc, (2 * batch * threads).max(4 * threads));
+            let sn = all_threads(&sc, (2 * batch * threads).max(4 * threads), effort.repeats);
             cases.push(Case {
                 name,
                 law,
@@ -190,16 +213,18 @@ fn measure() -> Result<Vec<Case>> {
     Ok(cases)
 }
 
-/// `ppsmc bench [--json]`.
-pub fn run(json: bool) -> Result<()> {
-    let cases = measure()?;
+/// `ppsmc bench [--json] [--quick]`.
+pub fn run(json: bool, quick: bool) -> Result<()> {
+    let effort = Effort::new(quick);
+    let cases = measure(effort)?;
     if json {
         let s = serde_json::to_string_pretty(&Report { cases }).context("serialising")?;
         println!("{s}");
         return Ok(());
     }
     println!(
-        "paper second-order scenario (10 s, dt = 1e-3, 10^4 steps, online metrics); medians of {REPEATS} repeats"
+        "paper second-order scenario (10 s, dt = 1e-3, 10^4 steps, online metrics); medians of {} repeats",
+        effort.repeats
     );
     println!(
         "{:<26} {:<16} {:>7} {:>12} {:>12} {:>12}",

@@ -67,6 +67,9 @@ pub enum Command {
         /// Print JSON: {"cases": [{"name", "law", "threads", "ns_per_step", "runs_per_s"}]}.
         #[arg(long)]
         json: bool,
+        /// A quick look (5 repeats of single runs, under a second): noisier figures.
+        #[arg(long)]
+        quick: bool,
     },
     /// Run the paper's experiments (Fig. 1, Fig. 2, Table I) and write a report.
     Reproduce {
@@ -158,8 +161,8 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             o.allow_saturation = allow_saturation;
             crate::tune::run(&scenario, &o, out.as_deref())
         }
-        Command::Bench { json } => {
-            crate::bench::run(json)?;
+        Command::Bench { json, quick } => {
+            crate::bench::run(json, quick)?;
             Ok(0)
         }
         Command::Reproduce { out } => {
