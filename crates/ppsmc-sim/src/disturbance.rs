@@ -33,7 +33,7 @@ pub struct Sampled<'a, D: ?Sized> {
 }
 
 impl<D: Disturbance + ?Sized> GridSignal for Sampled<'_, D> {
-    #[inline]
+    #[inline(always)]
     fn next_value(&mut self) -> f64 {
         let t = self.k as f64 * self.dt;
         self.k += 1;
@@ -135,7 +135,7 @@ pub enum SignalGrid<'a> {
 }
 
 impl GridSignal for SignalGrid<'_> {
-    #[inline]
+    #[inline(always)]
     fn next_value(&mut self) -> f64 {
         match self {
             SignalGrid::Sine(g) => g.next_value(),
@@ -226,7 +226,7 @@ impl SineGrid {
 }
 
 impl GridSignal for SineGrid {
-    #[inline]
+    #[inline(always)]
     fn next_value(&mut self) -> f64 {
         if self.k % Self::ANCHOR == 0 {
             let t = self.k as f64 * self.dt;
