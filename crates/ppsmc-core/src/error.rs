@@ -137,6 +137,8 @@ pub enum StepError {
     OutsideEnvelope {
         /// |x| / rho at the step (>= 1).
         ratio: f64,
+        /// rho at the step.
+        rho: f64,
     },
     /// A measurement (t, e1, e2, f or g) was NaN or infinite.
     NonFiniteInput,
@@ -152,8 +154,8 @@ pub enum StepError {
 impl fmt::Display for StepError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            StepError::OutsideEnvelope { ratio } => {
-                write!(f, "state outside the envelope (|x|/rho = {ratio})")
+            StepError::OutsideEnvelope { ratio, rho } => {
+                write!(f, "state outside the envelope (|x|/rho = {ratio}, rho = {rho})")
             }
             StepError::NonFiniteInput => write!(f, "a measurement is NaN or infinite"),
             StepError::InputGainTooSmall { g } => {

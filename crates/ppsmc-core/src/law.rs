@@ -255,8 +255,11 @@ impl<T: Real> LawCore<T> {
     }
 }
 
-fn outside(e: crate::transform::OutsideEnvelope) -> StepError {
-    StepError::OutsideEnvelope { ratio: e.ratio }
+fn outside<T: Real>(e: crate::transform::OutsideEnvelope, rho: T) -> StepError {
+    StepError::OutsideEnvelope {
+        ratio: e.ratio,
+        rho: rho.to_f64_exact(),
+    }
 }
 
 /// The first-order PPF-aware law (`eq: control law fos`), generalised to
@@ -300,7 +303,7 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for FirstOrderPpf<T, P> {
     ) -> Result<ControlOutput<T>, StepError> {
         self.core.check(m)?;
         let (rho, rho_dot) = self.ppf.eval_seq(&mut state.ppf, m.t);
-        let xi = xi_from_x(m.e1, rho).map_err(outside)?;
+        let xi = xi_from_x(m.e1, rho).map_err(|e| outside(e, rho))?;
         let psi = m.e1 / rho;
         let g = self.core.gain.eval(xi);
         let sw = g.gain * self.core.sign.eval(xi) * inv_chi(xi, rho);
@@ -476,7 +479,7 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for BarrierPpf<T, P> {
     ) -> Result<ControlOutput<T>, StepError> {
         self.core.check(m)?;
         let (rho, rho_dot) = self.ppf.eval_seq(&mut state.ppf, m.t);
-        let xi = xi_from_x(m.e1, rho).map_err(outside)?;
+        let xi = xi_from_x(m.e1, rho).map_err(|e| outside(e, rho))?;
         let psi = m.e1 / rho;
         let s = m.e2 + self.c * xi;
         let g = self.core.gain.eval(s);

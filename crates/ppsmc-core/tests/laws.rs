@@ -229,8 +229,10 @@ fn outside_envelope<T: Real>() {
             )
             .unwrap_err();
         match e {
-            StepError::OutsideEnvelope { ratio: r } => {
+            StepError::OutsideEnvelope { ratio: r, rho } => {
                 assert_close(r, ratio, 4.0 * eps_of::<T>(), "ratio");
+                // The first-order PPF at t = 0: rho0 = 4.
+                assert_close(rho, 4.0, 4.0 * eps_of::<T>(), "rho");
             }
             other => panic!("x = {x}: {other:?}"),
         }
@@ -239,7 +241,13 @@ fn outside_envelope<T: Real>() {
     let e = barrier
         .step(&mut LawState::default(), &paper_ic(2.5, 0.0))
         .unwrap_err();
-    assert_eq!(e, StepError::OutsideEnvelope { ratio: 1.0 });
+    assert_eq!(
+        e,
+        StepError::OutsideEnvelope {
+            ratio: 1.0,
+            rho: 2.5
+        }
+    );
     for kind in [LawKind::SecondOrderPpf, LawKind::Baseline] {
         let law = Law::new(kind, ppf(), T::lit(0.8), paper_cfg()).unwrap();
         let out = step(&law, &paper_ic(7.5, 0.0));

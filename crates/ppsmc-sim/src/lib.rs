@@ -32,5 +32,5 @@ pub mod prelude {
         Integrator, SimConfig, SimError, SimResult, Stop, simulate, simulate_into,
         simulate_signal_into, simulate_xi_clamped,
     };
-    pub use crate::trace::{Discard, Recorder, Row, Trace};
+    pub use crate::trace::{Discard, Exit, Recorder, Row, Trace};
 }

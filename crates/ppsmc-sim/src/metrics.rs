@@ -4,7 +4,8 @@
 //! All integrals use the trapezoid rule on the simulation grid:
 //! int_0^T y dt ~= sum_k (t_{k+1} - t_k) (y_k + y_{k+1}) / 2.
 
-use crate::trace::{Recorder, Row, Trace};
+use crate::trace::{Exit, Recorder, Row, Trace};
+use ppsmc_core::gain::Region;
 use serde::{Deserialize, Serialize};
 
 /// The metrics of one run.
@@ -54,6 +55,8 @@ pub struct MetricsAcc {
     tv: f64,
     n: u64,
     n_sat: u64,
+    /// Whether the last row's command was saturated (held by [`Recorder::exit`]).
+    last_saturated: bool,
     open_violation: Option<[f64; 2]>,
 }
 
@@ -68,6 +71,7 @@ impl MetricsAcc {
             tv: 0.0,
             n: 0,
             n_sat: 0,
+            last_saturated: false,
             open_violation: None,
         }
     }
@@ -100,6 +104,7 @@ impl Recorder for MetricsAcc {
         }
         self.n += 1;
         self.n_sat += u64::from(r.saturated);
+        self.last_saturated = r.saturated;
         if a > r.rho {
             match &mut self.open_violation {
                 Some(iv) => iv[1] = r.t,
@@ -123,6 +128,27 @@ impl Recorder for MetricsAcc {
             }
         }
         self.prev = Some([r.t, a, sq, r.u, ex]);
+    }
+    /// The exit sample with the last applied command held (see [`Exit::row`]); its s is
+    /// not known, and does not count for the reaching time.
+    fn exit(&mut self, exit: &Exit) {
+        let Some([_, _, _, u, _]) = self.prev else {
+            return;
+        };
+        self.record(&Row {
+            t: exit.t,
+            e1: exit.x[0],
+            e2: exit.x[1],
+            u,
+            u_unsat: u,
+            s: f64::INFINITY,
+            xi: None,
+            rho: exit.rho,
+            gain: 0.0,
+            region: Region::Outer,
+            saturated: self.last_saturated,
+            d: exit.d,
+        });
     }
     fn stopped(&mut self, stop: &crate::simulate::Stop) {
         if let crate::simulate::Stop::EnvelopeLeft { ratio, .. } = stop {

@@ -8,7 +8,7 @@
 
 use crate::disturbance::{Disturbance, GridSignal};
 use crate::plant::{Plant, State};
-use crate::trace::{Recorder, Row, Trace};
+use crate::trace::{Exit, Recorder, Row, Trace};
 use ppsmc_core::law::{ControlOutput, Controller, LawState, Measurement};
 use ppsmc_core::ppf::PerformanceFunction;
 use ppsmc_core::{Real, StepError};
@@ -176,7 +176,7 @@ impl Stop {
     }
     fn from_step(e: StepError, t: f64) -> Self {
         match e {
-            StepError::OutsideEnvelope { ratio } => Stop::EnvelopeLeft { t, ratio },
+            StepError::OutsideEnvelope { ratio, .. } => Stop::EnvelopeLeft { t, ratio },
             StepError::InputGainTooSmall { g } => Stop::InputGainTooSmall { t, g },
             StepError::NonFiniteInput | StepError::NonFiniteOutput => Stop::NonFinite { t },
         }
@@ -319,6 +319,9 @@ where
         let out = match law.step(&mut st, &m) {
             Ok(o) => o,
             Err(e) => {
+                if let StepError::OutsideEnvelope { rho, .. } = e {
+                    rec.exit(&Exit { t, x, rho, d });
+                }
                 let stop = Stop::from_step(e, t);
                 rec.stopped(&stop);
                 return stop;

@@ -33,12 +33,48 @@ pub struct Row {
     pub d: f64,
 }
 
+/// The sample at which a law that needs xi found the state on or outside the envelope,
+/// so that no command could be computed there: the run stops at it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Exit {
+    /// Time, s.
+    pub t: f64,
+    /// The state.
+    pub x: [f64; 2],
+    /// rho(t).
+    pub rho: f64,
+    /// d(t).
+    pub d: f64,
+}
+
+impl Exit {
+    /// The exit sample as a row, with the last row's command and diagnostics (u, s,
+    /// gain, region, saturation) held: the actuator applied that command over the last
+    /// step. xi is absent.
+    pub fn row(&self, last: &Row) -> Row {
+        Row {
+            t: self.t,
+            e1: self.x[0],
+            e2: self.x[1],
+            xi: None,
+            rho: self.rho,
+            d: self.d,
+            ..*last
+        }
+    }
+}
+
 /// Something that takes the rows of a run in time order.
 pub trait Recorder {
     /// Takes one row.
     fn record(&mut self, row: &Row);
     /// Reserves room for `n` rows (a hint; the default does nothing).
     fn reserve(&mut self, _n: usize) {}
+    /// Told the sample at which the state left the envelope, after the last row and
+    /// before [`stopped`](Self::stopped). Recorders that keep the last row record
+    /// [`Exit::row`], so that the run's metrics count its last step (J_peak >= 1,
+    /// J_viol > 0, a violation interval, u^2 over the step); the default does nothing.
+    fn exit(&mut self, _exit: &Exit) {}
     /// Told why a run ended early, after its last row (the default does nothing).
     fn stopped(&mut self, _stop: &crate::simulate::Stop) {}
 }
@@ -53,6 +89,10 @@ impl<A: Recorder, B: Recorder> Recorder for (A, B) {
         self.0.reserve(n);
         self.1.reserve(n);
     }
+    fn exit(&mut self, exit: &Exit) {
+        self.0.exit(exit);
+        self.1.exit(exit);
+    }
     fn stopped(&mut self, stop: &crate::simulate::Stop) {
         self.0.stopped(stop);
         self.1.stopped(stop);
@@ -66,6 +106,9 @@ impl<R: Recorder + ?Sized> Recorder for &mut R {
     }
     fn reserve(&mut self, n: usize) {
         (**self).reserve(n);
+    }
+    fn exit(&mut self, exit: &Exit) {
+        (**self).exit(exit);
     }
     fn stopped(&mut self, stop: &crate::simulate::Stop) {
         (**self).stopped(stop);
@@ -211,6 +254,11 @@ impl Recorder for Trace {
         self.region.push(r.region.code());
         self.saturated.push(r.saturated);
         self.d.push(r.d);
+    }
+    fn exit(&mut self, exit: &Exit) {
+        if let Some(last) = self.len().checked_sub(1).and_then(|k| self.row(k)) {
+            self.record(&exit.row(&last));
+        }
     }
     fn reserve(&mut self, n: usize) {
         self.t.reserve(n);
