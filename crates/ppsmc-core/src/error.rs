@@ -155,7 +155,10 @@ impl fmt::Display for StepError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             StepError::OutsideEnvelope { ratio, rho } => {
-                write!(f, "state outside the envelope (|x|/rho = {ratio}, rho = {rho})")
+                write!(
+                    f,
+                    "state outside the envelope (|x|/rho = {ratio}, rho = {rho})"
+                )
             }
             StepError::NonFiniteInput => write!(f, "a measurement is NaN or infinite"),
             StepError::InputGainTooSmall { g } => {

@@ -453,7 +453,11 @@ fn error_messages() {
     let e = Oscillator::new(f64::NAN, 0.1).unwrap_err();
     assert_eq!(e.to_string(), "wn must be finite (not NaN or infinite)");
     assert_eq!(
-        StepError::OutsideEnvelope { ratio: 1.5, rho: 2.0 }.to_string(),
+        StepError::OutsideEnvelope {
+            ratio: 1.5,
+            rho: 2.0
+        }
+        .to_string(),
         "state outside the envelope (|x|/rho = 1.5, rho = 2)"
     );
 }

@@ -62,8 +62,22 @@ pub enum SimError {
         /// t_end.
         t_end: f64,
     },
+    /// t_end is not a whole number of steps dt.
+    #[error(
+        "sim.t_end = {t_end} is not a whole number of steps sim.dt = {dt} (t_end / dt = {ratio}); the grid t_k = k dt would end at {end} instead"
+    )]
+    NotWholeSteps {
+        /// t_end.
+        t_end: f64,
+        /// dt.
+        dt: f64,
+        /// t_end / dt.
+        ratio: f64,
+        /// Where the grid would end, round(t_end / dt) dt.
+        end: f64,
+    },
     /// Too many steps for one run.
-    #[error("sim.t_end / sim.dt = {steps} steps exceeds the limit of {limit}")]
+    #[error("sim.t_end / sim.dt = {steps:e} steps exceeds the limit of {limit:e}")]
     TooManySteps {
         /// Steps asked for.
         steps: f64,
@@ -98,7 +112,8 @@ impl Default for SimConfig {
 pub const MAX_STEPS: usize = 1_000_000_000;
 
 impl SimConfig {
-    /// Checks t_end > 0, dt > 0, dt <= t_end, all finite, and at most [`MAX_STEPS`].
+    /// Checks t_end > 0, dt > 0, dt <= t_end, all finite, at most [`MAX_STEPS`] steps,
+    /// and t_end a whole number of steps (within 1e-9 of a step).
     pub fn validate(&self) -> Result<(), SimError> {
         for (field, value) in [("t_end", self.t_end), ("dt", self.dt)] {
             if !value.is_finite() {
@@ -114,11 +129,21 @@ impl SimConfig {
                 t_end: self.t_end,
             });
         }
-        let steps = (self.t_end / self.dt).round();
+        let ratio = self.t_end / self.dt;
+        let steps = ratio.round();
         if steps > MAX_STEPS as f64 {
             return Err(SimError::TooManySteps {
                 steps,
                 limit: MAX_STEPS,
+            });
+        }
+        // Whole to within 1e-9 of a step (rounding of decimal inputs such as 10 / 1e-3).
+        if (ratio - steps).abs() > 1e-9 * steps.max(1.0) {
+            return Err(SimError::NotWholeSteps {
+                t_end: self.t_end,
+                dt: self.dt,
+                ratio,
+                end: steps * self.dt,
             });
         }
         Ok(())

@@ -90,13 +90,81 @@ pub fn file_safe(key: &str) -> String {
 
 /// The default output folder of a scenario: `results/<name>`.
 pub fn default_out(scn: &Scenario) -> PathBuf {
-    Path::new("results").join(file_safe(&scn.file.name))
+    let name = file_safe(&scn.file.name);
+    // An empty name, `.` or `..` would write into results/ itself or above it.
+    let name = if name.chars().all(|c| c == '.') {
+        "scenario".to_string()
+    } else {
+        name
+    };
+    Path::new("results").join(name)
 }
+
+/// Refuses a scenario whose runs would write the same file twice: two identical initial
+/// conditions, or two controller keys that map to the same `trace_KEY.csv`.
+fn check_unique_outputs(scenario: &str, scn: &Scenario) -> Result<(), scenario::ScenarioError> {
+    let err = |key: &str, message: String| scenario::ScenarioError {
+        source_name: scenario.into(),
+        key: Some(key.into()),
+        line: None,
+        message,
+    };
+    for (i, a) in scn.file.initial.iter().enumerate() {
+        if let Some(j) = scn.file.initial.iter().take(i).position(|b| b == a) {
+            return Err(err(
+                "initial",
+                format!(
+                    "initial conditions {j} and {i} are the same ({a:?}); each run's files are named by it, so give each initial condition once"
+                ),
+            ));
+        }
+    }
+    let mut seen: Vec<(String, &str)> = Vec::new();
+    for def in &scn.controllers {
+        let file = file_safe(&def.key);
+        if let Some((_, other)) = seen.iter().find(|(f, _)| *f == file) {
+            return Err(err(
+                "controllers",
+                format!(
+                    "controllers `{other}` and `{}` would both write trace_{file}.csv; rename one (keys keep letters, digits and ._-@=,+; other characters become _)",
+                    def.key
+                ),
+            ));
+        }
+        seen.push((file, &def.key));
+    }
+    if !scn.initial.iter().any(|x0| scn.feasible(x0)) {
+        return Err(err(
+            "initial",
+            format!(
+                "no initial condition is inside the envelope |e1(0)| < rho0 = {}, so there is nothing to simulate",
+                scn.ppf.rho0()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The most steps `ppsmc run` takes (it keeps every trace in memory).
+pub const MAX_TRACE_STEPS: usize = 2_000_000;
 
 /// Loads `scenario` (a file or a built-in name), runs it and writes the files into `out`
 /// (default `results/<name>`). Returns the metrics written.
 pub fn run(scenario: &str, out: Option<&Path>) -> Result<MetricsFile> {
     let scn = scenario::load(scenario)?;
+    let steps = scn.sim.steps();
+    if steps > MAX_TRACE_STEPS {
+        return Err(scenario::ScenarioError {
+            source_name: scenario.into(),
+            key: Some("sim.dt".into()),
+            line: None,
+            message: format!(
+                "t_end / dt = {steps} steps, but `ppsmc run` keeps and writes every step of every trace (about 100 bytes of memory and 200 bytes of CSV per step and controller), so it takes at most {MAX_TRACE_STEPS} steps; use a larger dt or a shorter t_end, or `ppsmc sweep`, which keeps only the metrics"
+            ),
+        }
+        .into());
+    }
+    check_unique_outputs(scenario, &scn)?;
     let out = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| default_out(&scn));

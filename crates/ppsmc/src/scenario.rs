@@ -765,7 +765,7 @@ impl Scenario {
                     format!("sim.{field}")
                 }
                 SimError::StepLongerThanHorizon { .. } => "sim.dt".into(),
-                SimError::TooManySteps { .. } => "sim.dt".into(),
+                SimError::TooManySteps { .. } | SimError::NotWholeSteps { .. } => "sim.dt".into(),
             };
             (key, e.to_string())
         })?;

@@ -1,0 +1,131 @@
+//! `ppsmc run` refuses what it cannot do honestly: a horizon that is not a whole number
+//! of steps, more steps than it can keep as traces, files that would overwrite each
+//! other, and a scenario with nothing to simulate; an empty name does not write into
+//! results/ itself.
+
+#[macro_use]
+mod common;
+
+use common::bin;
+use std::path::Path;
+
+fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Runs `ppsmc run FILE --out DIR/out`; returns (exit code, stderr).
+fn run(dir: &Path, text: &str) -> (i32, String) {
+    let f = write(dir, "s.toml", text);
+    let out = bin()
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            dir.join("out").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn horizon_must_be_a_whole_number_of_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = concat!(
+        paper_second_order!("half", "0.5006"),
+        paper_ppf_controller!()
+    );
+    let (code, err) = run(dir.path(), text);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("key `sim.dt`"), "{err}");
+    assert!(err.contains("not a whole number of steps"), "{err}");
+    assert!(err.contains("would end at 0.501 instead"), "{err}");
+    assert!(!dir.path().join("out").exists(), "nothing is written");
+}
+
+#[test]
+fn run_keeps_at_most_two_million_steps() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = concat!(
+        paper_second_order!("long", "2000.001"),
+        paper_ppf_controller!()
+    );
+    let (code, err) = run(dir.path(), text);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("2000001 steps"), "{err}");
+    assert!(err.contains("at most 2000000 steps"), "{err}");
+    assert!(err.contains("ppsmc sweep"), "{err}");
+}
+
+#[test]
+fn duplicate_initial_conditions_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = concat!(paper_second_order!("dup", "0.1"), paper_ppf_controller!()).replace(
+        "initial = [[2.0, -0.3]]",
+        "initial = [[1.0, 0.0], [2.0, -0.3], [1.0, 0.0]]",
+    );
+    let (code, err) = run(dir.path(), &text);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("initial conditions 0 and 2 are the same"),
+        "{err}"
+    );
+}
+
+#[test]
+fn controller_keys_that_share_a_trace_file_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = paper_ppf_controller!();
+    let text = format!(
+        "{}{}{}",
+        paper_second_order!("keys", "0.1"),
+        one.replace("[controllers.ppf]", "[controllers.\"a b\"]"),
+        one.replace("[controllers.ppf]", "[controllers.a_b]"),
+    );
+    let (code, err) = run(dir.path(), &text);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("would both write trace_a_b.csv"), "{err}");
+}
+
+#[test]
+fn nothing_inside_the_envelope_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!(
+        "allow_infeasible_initial = true\n{}",
+        concat!(
+            paper_second_order!("outside", "0.1"),
+            paper_ppf_controller!()
+        )
+        .replace("initial = [[2.0, -0.3]]", "initial = [[3.0, 0.0]]")
+    );
+    let (code, err) = run(dir.path(), &text);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("no initial condition is inside the envelope"),
+        "{err}"
+    );
+}
+
+#[test]
+fn empty_name_writes_into_its_own_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = concat!(paper_second_order!("", "0.05"), paper_ppf_controller!());
+    let f = write(dir.path(), "s.toml", text);
+    let out = bin()
+        .current_dir(dir.path())
+        .args(["run", f.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.path().join("results/scenario/metrics.json").exists());
+    assert!(!dir.path().join("results/metrics.json").exists());
+}
