@@ -216,26 +216,37 @@ impl Trace {
     pub fn write_csv<W: std::io::Write>(&self, mut w: W) -> std::io::Result<()> {
         writeln!(w, "{}", Self::CSV_HEADER.join(","))?;
         for r in self.rows() {
-            let xi = r.xi.map(|v| v.to_string()).unwrap_or_default();
+            let xi = r.xi.map(csv_num).unwrap_or_default();
             writeln!(
                 w,
                 "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                r.t,
-                r.e1,
-                r.e2,
-                r.u,
-                r.u_unsat,
-                r.s,
+                csv_num(r.t),
+                csv_num(r.e1),
+                csv_num(r.e2),
+                csv_num(r.u),
+                csv_num(r.u_unsat),
+                csv_num(r.s),
                 xi,
-                r.rho,
-                r.e1.abs() / r.rho,
-                r.gain,
+                csv_num(r.rho),
+                csv_num(r.e1.abs() / r.rho),
+                csv_num(r.gain),
                 r.region.code(),
                 u8::from(r.saturated),
-                r.d
+                csv_num(r.d)
             )?;
         }
         Ok(())
+    }
+}
+
+/// A number for CSV: the shortest text that reads back to the same f64, in exponent
+/// form for |v| < 1e-5 or |v| >= 1e16 (where plain decimals run to hundreds of digits).
+pub fn csv_num(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-5..1e16).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 

@@ -103,3 +103,34 @@ fn online_and_trace_metrics_agree() {
     }
     assert_eq!(acc.finish(), metrics(&tr, 0.2));
 }
+
+/// Trace CSV numbers read back exactly, and very large or small ones are written in
+/// exponent form rather than as hundreds of digits.
+#[test]
+fn csv_numbers_round_trip_and_stay_short() {
+    use ppsmc_sim::trace::csv_num;
+    for (v, text) in [
+        (0.0, "0"),
+        (2.0, "2"),
+        (-0.25, "-0.25"),
+        (1.5e-5, "0.000015"),
+        (3e-7, "3e-7"),
+        (-1.97e199, "-1.97e199"),
+        (1e16, "1e16"),
+        (123456789.0, "123456789"),
+    ] {
+        assert_eq!(csv_num(v), text);
+        assert_eq!(csv_num(v).parse::<f64>().unwrap(), v);
+    }
+    for v in [
+        1e-300,
+        5e-324,
+        f64::MAX,
+        0.1 + 0.2,
+        std::f64::consts::PI * 1e20,
+    ] {
+        let t = csv_num(v);
+        assert!(t.len() <= 24, "{t}");
+        assert_eq!(t.parse::<f64>().unwrap(), v, "{t}");
+    }
+}

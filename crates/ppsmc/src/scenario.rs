@@ -660,6 +660,28 @@ pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
     Scenario::from_text(&text, name_or_path)
 }
 
+/// The scalar written at dotted key path `path` of TOML `text`, as written (numbers,
+/// strings, booleans); `None` for tables, arrays or a path that is not there.
+fn value_at(text: &str, path: &str) -> Option<String> {
+    let doc: toml::Table = toml::from_str(text).ok()?;
+    let mut parts = path.split('.');
+    let mut v = doc.get(parts.next()?)?;
+    for p in parts {
+        v = match v {
+            toml::Value::Table(t) => t.get(p)?,
+            toml::Value::Array(a) => a.get(p.parse::<usize>().ok()?)?,
+            _ => return None,
+        };
+    }
+    match v {
+        toml::Value::Float(x) => Some(x.to_string()),
+        toml::Value::Integer(i) => Some(i.to_string()),
+        toml::Value::String(s) => Some(format!("{s:?}")),
+        toml::Value::Boolean(b) => Some(b.to_string()),
+        _ => None,
+    }
+}
+
 fn cfg_err(e: ConfigError, prefix: &str) -> (String, String) {
     let name = match e.param {
         Param::GaussLambda => "inner.lambda",
@@ -744,11 +766,33 @@ impl Scenario {
         text: Option<&str>,
         source_name: &str,
     ) -> Result<Self, ScenarioError> {
-        let mk = |(key, message): (String, String)| ScenarioError {
-            source_name: source_name.into(),
-            line: text.and_then(|t| line_of(t, &key)),
-            key: Some(key),
-            message,
+        let mk = |(key, message): (String, String)| {
+            // Say what was written, when the message does not already.
+            let message = match text.and_then(|t| value_at(t, &key)) {
+                Some(v) if !message.contains("got ") => {
+                    // A rule that compares with a sibling key names its value too.
+                    let sibling = ["rho_inf", "eps0"]
+                        .into_iter()
+                        .filter(|s| message.contains(s) && !key.ends_with(s))
+                        .find_map(|s| {
+                            let path = match key.rsplit_once('.') {
+                                Some((head, _)) => format!("{head}.{s}"),
+                                None => s.to_string(),
+                            };
+                            text.and_then(|t| value_at(t, &path))
+                                .map(|w| format!(", {s} = {w}"))
+                        })
+                        .unwrap_or_default();
+                    format!("{message} (got {v}{sibling})")
+                }
+                _ => message,
+            };
+            ScenarioError {
+                source_name: source_name.into(),
+                line: text.and_then(|t| line_of(t, &key)),
+                key: Some(key),
+                message,
+            }
         };
         Self::validate(file).map_err(mk)
     }
