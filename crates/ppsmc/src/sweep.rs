@@ -33,7 +33,28 @@
 //! Grid values are written into the base scenario's parsed TOML tree before it is
 //! validated, so every rule of a scenario file holds at every grid point (a point that
 //! breaks one is an error naming the point and the key). Path parts are separated by
-//! `.`; a number indexes an array (`"initial.0.0"` is e1(0)).
+//! `.`; a number indexes an array (`"initial.0.0"` is e1(0)). `linspace` and `logspace`
+//! give n points with the endpoints exact; logspace point i is
+//! `lo * (hi/lo)^(i/(n-1))`, a value within 4 ulps of a power of ten being that power
+//! (`logspace = [0.1, 10, 5]` is 0.1, 0.316227766016838, 1, 3.1622776601683795, 10). A
+//! grid key that the base scenario does not have and a scenario cannot have (a typo such
+//! as `controllers.ppf.cc`) is an error naming the sweep file and the grid key.
+//!
+//! # The initial state of a run
+//!
+//! Every run starts from the base scenario's **first** initial condition, `initial.0`
+//! (after the grid's substitution); the `initial` draws of `[monte_carlo]` replace its
+//! e1(0) and/or e2(0). The further initial conditions of the base are not used, so a grid
+//! axis on `initial.K` with K > 0 is an error (exit 2). A run whose initial state lies
+//! outside the envelope (|e1(0)| >= rho0, possible when the base sets
+//! `allow_infeasible_initial = true`) is not simulated and no other initial condition is
+//! picked instead: its row has `stop = infeasible_initial`, its `e1_0`, `e2_0` and draws,
+//! and empty metrics; it counts in `runs` and `stops` of `summary.json` but not in
+//! `completed`, `envelope_held` or any metric, and no trace is written for it. `ppsmc
+//! sweep` says on stderr how many runs were not simulated.
+//!
+//! A sweep with neither grid axes nor `[monte_carlo]` is one run of the base scenario (a
+//! note on stderr says so).
 //!
 //! # Runs, seeds and determinism
 //!
@@ -53,8 +74,9 @@
 //!   `violation_intervals,first_violation_t,stop,stop_t`. `<draws>` are
 //!   `d_amplitude,d_omega,d_phase` (sine) or `d_bound,d_tau,d_seed` (random). Numbers in
 //!   Rust's shortest round-trip form; an absent value (no seed, never reached, horizon
-//!   reached) is empty, never NaN. `stop` is `horizon`, `envelope_left`, `non_finite` or
-//!   `input_gain_too_small`; metrics of a run that stopped early cover its duration.
+//!   reached) is empty, never NaN. `stop` is `horizon`, `envelope_left`, `non_finite`,
+//!   `input_gain_too_small` or `infeasible_initial` (not simulated, empty metrics);
+//!   metrics of a run that stopped early cover its duration.
 //! - `summary.json`: overall and per grid point, and for each axis per value: runs,
 //!   completed runs, runs with the envelope held (horizon reached and J_viol = 0), stop
 //!   reasons, and min / median / mean / max of each metric; and the worst case (largest
@@ -70,7 +92,10 @@
 //! `--shard K/N` runs the indices `i` with `i % N == K`; `ppsmc merge` joins the shard
 //! folders into the `runs.csv`, `summary.json` and figure that one unsharded run gives
 //! (it checks that every shard is of the same sweep and that together they cover every
-//! run exactly once). A Slurm job array:
+//! run exactly once, and refuses a `runs.csv` row that is cut short, has a number that
+//! is not finite such as `nan`, or an axis value that is not its grid point's, naming the
+//! file, the run and the column; `--out` must not be one of the shard folders). A Slurm
+//! job array:
 //!
 //! ```sh
 //! #!/bin/bash
@@ -490,7 +515,7 @@ fn axis_values(ctx: &Ctx<'_>, key: &str, v: &toml::Value) -> Result<Vec<f64>, Sc
                     if !(lo > 0.0 && hi > 0.0) {
                         return Err(bad("logspace needs lo > 0 and hi > 0"));
                     }
-                    let (a, b) = (lo.ln(), hi.ln());
+                    let ratio = hi / lo;
                     (0..n)
                         .map(|i| {
                             if i == 0 {
@@ -498,7 +523,7 @@ fn axis_values(ctx: &Ctx<'_>, key: &str, v: &toml::Value) -> Result<Vec<f64>, Sc
                             } else if i + 1 == n {
                                 hi
                             } else {
-                                (a + (b - a) * frac(i)).exp()
+                                snap_power_of_ten(lo * ratio.powf(frac(i)))
                             }
                         })
                         .collect()
@@ -525,8 +550,26 @@ fn axis_values(ctx: &Ctx<'_>, key: &str, v: &toml::Value) -> Result<Vec<f64>, Sc
     Ok(values)
 }
 
-/// Writes `v` at `path` (parts split at `.`, numbers index arrays) in a parsed scenario.
-fn set_path(root: &mut toml::Table, key: &str, v: f64) -> Result<(), String> {
+/// `v`, or the power of ten within 4 ulps of it (rounding noise of a logspace point).
+fn snap_power_of_ten(v: f64) -> f64 {
+    if !(v.is_finite() && v > 0.0) {
+        return v;
+    }
+    let k = v.log10().round();
+    // The double nearest 10^k, from its decimal text (powi would round twice).
+    let Ok(p) = format!("1e{k}").parse::<f64>() else {
+        return v;
+    };
+    if !(p.is_finite() && p > 0.0) {
+        return v;
+    }
+    let ulp = f64::from_bits(p.to_bits() + 1) - p;
+    if (v - p).abs() <= 4.0 * ulp { p } else { v }
+}
+
+/// Writes `v` at `path` (parts split at `.`, numbers index arrays) in a parsed scenario;
+/// `Ok(true)` when the last key was not in the base and was added.
+fn set_path(root: &mut toml::Table, key: &str, v: f64) -> Result<bool, String> {
     let parts: Vec<&str> = key.split('.').collect();
     let Some((last, init)) = parts.split_last() else {
         return Err("empty key path".into());
@@ -540,7 +583,7 @@ fn set_path(root: &mut toml::Table, key: &str, v: f64) -> Result<(), String> {
             )
         })?;
     if init.is_empty() {
-        return set_leaf_value(cur, key, v);
+        return set_leaf_value(cur, key, v).map(|()| false);
     }
     for (i, p) in init.iter().enumerate().skip(1) {
         let here = parts.get(..=i).unwrap_or(&[]).join(".");
@@ -558,10 +601,10 @@ fn set_path(root: &mut toml::Table, key: &str, v: f64) -> Result<(), String> {
     }
     match cur {
         toml::Value::Table(t) => match t.get_mut(*last) {
-            Some(leaf) => set_leaf_value(leaf, key, v),
+            Some(leaf) => set_leaf_value(leaf, key, v).map(|()| false),
             None => {
                 t.insert((*last).to_string(), toml::Value::Float(v));
-                Ok(())
+                Ok(true)
             }
         },
         toml::Value::Array(a) => {
@@ -570,7 +613,7 @@ fn set_path(root: &mut toml::Table, key: &str, v: f64) -> Result<(), String> {
                 .ok()
                 .and_then(|i| a.get_mut(i))
                 .ok_or_else(|| format!("`{key}`: no such array element"))?;
-            set_leaf_value(leaf, key, v)
+            set_leaf_value(leaf, key, v).map(|()| false)
         }
         _ => Err(format!("`{}`: not a table or array", init.join("."))),
     }
@@ -670,11 +713,19 @@ impl Sweep {
         let ctx = Ctx { text, source };
         let file: SweepFile = toml::from_str(text).map_err(|e| {
             let (key, line) = scenario::locate_error(text, &e);
+            let mut message = e.message().trim().to_string();
+            if looks_like_scenario(text) {
+                message.push_str(
+                    "; this looks like a scenario file: `ppsmc run` runs scenarios, a sweep \
+                     file has `base`, `controller`, [grid] and/or [monte_carlo] (see \
+                     docs/sweeps.md)",
+                );
+            }
             ScenarioError {
                 source_name: source.into(),
                 key,
                 line,
-                message: e.message().trim().to_string(),
+                message,
             }
         })?;
         // The base scenario: built-in name, else a path relative to the sweep file.
@@ -718,6 +769,21 @@ impl Sweep {
         }
         let mut axes = Vec::new();
         for (key, v) in &file.grid {
+            let mut parts = key.split('.');
+            if parts.next() == Some("initial")
+                && let Some(k) = parts.next().and_then(|k| k.parse::<usize>().ok())
+                && k > 0
+            {
+                return Err(ctx.err(
+                    &["grid", key],
+                    format!(
+                        "only initial.0 is used: every run of a sweep starts from the base \
+                         scenario's first initial condition, so `{key}` (initial condition \
+                         {k}) would change nothing; sweep `initial.0...` instead, or make \
+                         that state the base's first"
+                    ),
+                ));
+            }
             axes.push(Axis {
                 key: key.clone(),
                 values: axis_values(&ctx, key, v)?,
@@ -773,21 +839,22 @@ impl Sweep {
                 Scenario::from_text(&base_text, &base_source)?
             } else {
                 let mut tree = base_tree.clone();
+                // Axes whose last key the base does not have (added by the edit).
+                let mut added: Vec<&Axis> = Vec::new();
                 for (a, &i) in axes.iter().zip(&idx) {
                     let v = a.values.get(i).copied().unwrap_or(f64::NAN);
-                    set_path(&mut tree, &a.key, v).map_err(|m| ctx.err(&["grid", &a.key], m))?;
+                    if set_path(&mut tree, &a.key, v).map_err(|m| ctx.err(&["grid", &a.key], m))? {
+                        added.push(a);
+                    }
                 }
-                let label = format!(
-                    "{base_source} at grid point {g} ({})",
-                    describe_point(&axes, &idx)
-                );
+                let point = describe_point(&axes, &idx);
+                let label = format!("{base_source} at grid point {g} ({point})");
                 // Parsed from the edited tree's text so that errors name their key; the
                 // lines of that text are not the user's, so they are dropped.
                 let edited =
                     toml::to_string(&tree).map_err(|e| ctx.err(&["grid"], e.to_string()))?;
-                let sf = ScenarioFile::parse(&edited, &label).map_err(|mut e| {
-                    e.line = None;
-                    e
+                let sf = ScenarioFile::parse(&edited, &label).map_err(|e| {
+                    grid_parse_error(&ctx, &axes, &added, &base_source, g, &point, e)
                 })?;
                 Scenario::from_file(sf, None, &label)?
             };
@@ -795,20 +862,16 @@ impl Sweep {
                 .controller(&file.controller)
                 .cloned()
                 .ok_or_else(|| ctx.err(&["controller"], "controller missing at a grid point"))?;
-            let x0 = scn
-                .initial
-                .iter()
-                .find(|x| scn.feasible(x))
-                .copied()
-                .ok_or_else(|| {
-                    ctx.err(
-                        &["base"],
-                        format!(
-                            "grid point {g} ({}): no initial condition inside the envelope",
-                            describe_point(&axes, &idx)
-                        ),
-                    )
-                })?;
+            // The first initial condition, feasible or not (see the module docs).
+            let x0 = scn.initial.first().copied().ok_or_else(|| {
+                ctx.err(
+                    &["base"],
+                    format!(
+                        "grid point {g} ({}): the base scenario has no initial condition",
+                        describe_point(&axes, &idx)
+                    ),
+                )
+            })?;
             let base_omega = match scn.file.disturbance {
                 scenario::SignalSpec::Sine { omega, .. } => Some(omega),
                 _ => None,
@@ -934,6 +997,30 @@ impl Sweep {
                 }
             }
         }
+        if !p.scn.feasible(&x0) {
+            // Outside the envelope at t = 0: reported, not simulated (module docs).
+            return Ok(Record {
+                index: i,
+                grid: g,
+                mc: r,
+                seed,
+                dist,
+                x0,
+                j_u: f64::NAN,
+                j_peak: f64::NAN,
+                j_viol: f64::NAN,
+                iae: f64::NAN,
+                ise: f64::NAN,
+                peak_u: f64::NAN,
+                reaching_time: None,
+                chattering: f64::NAN,
+                saturated_fraction: f64::NAN,
+                violations: None,
+                first_violation: None,
+                stop: StopCode::InfeasibleInitial,
+                stop_t: None,
+            });
+        }
         let law = p
             .scn
             .law(&p.def.spec, x0)
@@ -966,11 +1053,70 @@ impl Sweep {
             reaching_time: mt.reaching_time,
             chattering: mt.chattering,
             saturated_fraction: mt.saturated_fraction,
-            violations: mt.violation_intervals.len() as u64,
+            violations: Some(mt.violation_intervals.len() as u64),
             first_violation: mt.violation_intervals.first().map(|iv| iv[0]),
             stop: stop_code,
             stop_t,
         })
+    }
+}
+
+/// Whether a file that is not a valid sweep file reads as a scenario file.
+fn looks_like_scenario(text: &str) -> bool {
+    toml::from_str::<toml::Table>(text).is_ok_and(|t| {
+        ["plant", "controllers", "initial"]
+            .iter()
+            .any(|k| t.contains_key(*k))
+    })
+}
+
+/// A grid point's edited scenario that does not parse. The base parses alone, so the
+/// grid's edit broke it: the error names the sweep file and the grid key (an added key
+/// first: a key the base does not have and a scenario cannot have is a typo).
+fn grid_parse_error(
+    ctx: &Ctx<'_>,
+    axes: &[Axis],
+    added: &[&Axis],
+    base_source: &str,
+    g: u64,
+    point: &str,
+    e: ScenarioError,
+) -> ScenarioError {
+    let ekey = e.key.clone().unwrap_or_default();
+    let related = |a: &&Axis| {
+        !ekey.is_empty()
+            && (a.key == ekey
+                || a.key.starts_with(&format!("{ekey}."))
+                || ekey.starts_with(&format!("{}.", a.key)))
+    };
+    if let Some(a) = added.iter().find(|a| related(a)).or_else(|| added.first()) {
+        return ctx.err(
+            &["grid", &a.key],
+            format!(
+                "the base scenario {base_source} has no key `{}`, and a scenario cannot \
+                 have it: {}",
+                a.key, e.message
+            ),
+        );
+    }
+    match axes.iter().find(|a| related(a)) {
+        Some(a) => ctx.err(
+            &["grid", &a.key],
+            format!(
+                "at grid point {g} ({point}), the value does not fit the base scenario \
+                 {base_source}: {}",
+                e.message
+            ),
+        ),
+        None => ctx.err(
+            &["grid"],
+            format!(
+                "at grid point {g} ({point}), the edited base scenario {base_source} does \
+                 not parse: {}{}",
+                e.key.map(|k| format!("key `{k}`: ")).unwrap_or_default(),
+                e.message
+            ),
+        ),
     }
 }
 
@@ -1115,6 +1261,8 @@ pub enum StopCode {
     NonFinite,
     /// `input_gain_too_small`.
     InputGainTooSmall,
+    /// `infeasible_initial`: the initial state is outside the envelope; not simulated.
+    InfeasibleInitial,
 }
 
 impl StopCode {
@@ -1125,6 +1273,7 @@ impl StopCode {
             StopCode::EnvelopeLeft => "envelope_left",
             StopCode::NonFinite => "non_finite",
             StopCode::InputGainTooSmall => "input_gain_too_small",
+            StopCode::InfeasibleInitial => "infeasible_initial",
         }
     }
     fn parse(s: &str) -> Option<Self> {
@@ -1133,6 +1282,7 @@ impl StopCode {
             StopCode::EnvelopeLeft,
             StopCode::NonFinite,
             StopCode::InputGainTooSmall,
+            StopCode::InfeasibleInitial,
         ]
         .into_iter()
         .find(|c| c.name() == s)
@@ -1165,7 +1315,8 @@ struct Record {
     reaching_time: Option<f64>,
     chattering: f64,
     saturated_fraction: f64,
-    violations: u64,
+    /// Number of violation intervals (`None`: not simulated).
+    violations: Option<u64>,
     first_violation: Option<f64>,
     stop: StopCode,
     stop_t: Option<f64>,
@@ -1277,7 +1428,7 @@ fn row(m: &Manifest, r: &Record) -> String {
         opt(r.reaching_time),
         num(r.chattering),
         num(r.saturated_fraction),
-        r.violations,
+        r.violations.map(|v| v.to_string()).unwrap_or_default(),
         opt(r.first_violation),
         r.stop.name(),
         opt(r.stop_t)
@@ -1306,32 +1457,53 @@ fn split_csv(line: &str) -> Vec<String> {
     out
 }
 
+/// A finite number of a `runs.csv` cell; `None` when empty. `nan`, `inf` and the like
+/// are refused: `runs.csv` writes an absent value as an empty cell.
+fn finite_cell(s: &str, what: &str) -> Result<Option<f64>, String> {
+    if s.is_empty() {
+        return Ok(None);
+    }
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(Some(v)),
+        Ok(_) => Err(format!(
+            "column {what}: `{s}` is not a finite number (an absent value is an empty cell)"
+        )),
+        Err(_) => Err(format!("column {what}: `{s}` is not a number")),
+    }
+}
+
+/// Parses one `runs.csv` row of sweep `m`; errors name the column.
 fn parse_row(m: &Manifest, line: &str) -> Result<Record, String> {
     let f = split_csv(line);
     let mut it = f.iter().map(String::as_str);
     let mut next = |what: &str| it.next().ok_or_else(|| format!("missing column {what}"));
-    let int = |s: &str, what: &str| s.parse::<u64>().map_err(|_| format!("bad {what} `{s}`"));
-    let flt = |s: &str, what: &str| {
-        if s.is_empty() {
-            Ok(f64::NAN)
-        } else {
-            s.parse::<f64>().map_err(|_| format!("bad {what} `{s}`"))
-        }
+    let int = |s: &str, what: &str| {
+        s.parse::<u64>()
+            .map_err(|_| format!("column {what}: `{s}` is not a non-negative integer"))
     };
-    let optf = |s: &str, what: &str| {
-        if s.is_empty() {
-            Ok(None)
-        } else {
-            s.parse::<f64>()
-                .map(Some)
-                .map_err(|_| format!("bad {what} `{s}`"))
-        }
-    };
+    let flt = |s: &str, what: &str| finite_cell(s, what).map(|v| v.unwrap_or(f64::NAN));
+    let optf = finite_cell;
     let index = int(next("index")?, "index")?;
     let grid = int(next("grid_point")?, "grid_point")?;
     let mc = int(next("mc_run")?, "mc_run")?;
-    for a in &m.axes {
-        next(&a.key)?;
+    let rpp = m.runs_per_point.max(1);
+    if grid != index / rpp || mc != index % rpp {
+        return Err(format!(
+            "columns grid_point, mc_run: {grid}, {mc} should be {}, {} for this run",
+            index / rpp,
+            index % rpp
+        ));
+    }
+    for (a, vi) in m.axes.iter().zip(grid_indices(&m.axes, grid)) {
+        let cell = next(&a.key)?;
+        let want = a.values.get(vi).copied().unwrap_or(f64::NAN);
+        if finite_cell(cell, &a.key)? != Some(want) {
+            return Err(format!(
+                "column {}: `{cell}` is not the value {} of grid point {grid}",
+                a.key,
+                num(want)
+            ));
+        }
     }
     let seed_s = next("seed")?;
     let seed = if seed_s.is_empty() {
@@ -1362,10 +1534,14 @@ fn parse_row(m: &Manifest, line: &str) -> Result<Record, String> {
     let reaching_time = optf(next("reaching_time")?, "reaching_time")?;
     let chattering = flt(next("chattering")?, "chattering")?;
     let saturated_fraction = flt(next("saturated_fraction")?, "saturated_fraction")?;
-    let violations = int(next("violation_intervals")?, "violation_intervals")?;
+    let violations = match next("violation_intervals")? {
+        "" => None,
+        v => Some(int(v, "violation_intervals")?),
+    };
     let first_violation = optf(next("first_violation_t")?, "first_violation_t")?;
     let stop_s = next("stop")?;
-    let stop = StopCode::parse(stop_s).ok_or_else(|| format!("bad stop `{stop_s}`"))?;
+    let stop =
+        StopCode::parse(stop_s).ok_or_else(|| format!("column stop: `{stop_s}` is not a stop"))?;
     let stop_t = optf(next("stop_t")?, "stop_t")?;
     if it.next().is_some() {
         return Err("too many columns".into());
@@ -1851,6 +2027,13 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
             base
         }
     });
+    if m.axes.is_empty() && m.monte_carlo.is_none() {
+        eprintln!(
+            "note: sweep `{}` has no [grid] axes and no [monte_carlo]: one run of controller \
+             `{}` of the base scenario",
+            m.name, m.controller
+        );
+    }
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let total = m.runs_total;
     let in_shard = if shard.k < total {
@@ -1905,12 +2088,28 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
     std::fs::rename(&tmp, &csv_path)
         .with_context(|| format!("renaming to {}", csv_path.display()))?;
     let seconds = t0.elapsed().as_secs_f64();
+    let infeasible = recs
+        .iter()
+        .filter(|r| r.stop == StopCode::InfeasibleInitial)
+        .count();
+    if infeasible > 0 {
+        eprintln!(
+            "warning: {infeasible} of {} runs start outside the envelope (|e1(0)| >= rho0) and \
+             were not simulated (stop = infeasible_initial, empty metrics); a sweep starts \
+             from the base's first initial condition only",
+            recs.len()
+        );
+    }
 
     for &i in &m.traces {
         if i % shard.n == shard.k {
             let mut tr = Trace::default();
-            sweep.run_one(i, Some(&mut tr))?;
-            write_trace(&out.join(format!("trace_{i}.csv")), &tr)?;
+            let r = sweep.run_one(i, Some(&mut tr))?;
+            if r.stop == StopCode::InfeasibleInitial {
+                eprintln!("warning: no trace_{i}.csv: run {i} was not simulated");
+            } else {
+                write_trace(&out.join(format!("trace_{i}.csv")), &tr)?;
+            }
         }
     }
     let summary = finish(&out, &m, &recs)?;
@@ -1994,8 +2193,24 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
     if dirs.is_empty() {
         return Err(merge_err(out, "no shard folders given"));
     }
+    // Writing into a shard folder would overwrite that shard (a folder that does not
+    // exist yet cannot be one of the shards).
+    if let Ok(out_c) = std::fs::canonicalize(out) {
+        for d in dirs {
+            if std::fs::canonicalize(d).is_ok_and(|dc| dc == out_c) {
+                return Err(merge_err(
+                    out,
+                    format!(
+                        "the --out folder is the input shard folder {}: merging would \
+                         overwrite that shard; choose another output folder",
+                        d.display()
+                    ),
+                ));
+            }
+        }
+    }
     let mut manifests: Vec<Manifest> = Vec::new();
-    let mut lines: Vec<(u64, String)> = Vec::new();
+    let mut lines: Vec<(u64, String, Record)> = Vec::new();
     let mut head: Option<String> = None;
     for d in dirs {
         let mt = std::fs::read_to_string(d.join("sweep.json")).map_err(|e| {
@@ -2039,7 +2254,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
                 format!("shard {}/{} given twice", m.shard[0], m.shard[1]),
             ));
         }
-        let text = std::fs::read_to_string(d.join("runs.csv"))
+        let csv = d.join("runs.csv");
+        let text = std::fs::read_to_string(&csv)
             .map_err(|e| merge_err(d, format!("cannot read runs.csv ({e})")))?;
         let mut it = text.lines();
         let h = it.next().unwrap_or_default().to_string();
@@ -2068,7 +2284,18 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
                     ),
                 ));
             }
-            lines.push((idx, l.to_string()));
+            if idx >= m.runs_total {
+                return Err(merge_err(
+                    &csv,
+                    format!(
+                        "line {}: run {idx} does not exist (the sweep has {} runs)",
+                        ln + 2,
+                        m.runs_total
+                    ),
+                ));
+            }
+            let rec = parse_row(&m, l).map_err(|e| merge_err(&csv, format!("run {idx}: {e}")))?;
+            lines.push((idx, l.to_string(), rec));
             n += 1;
         }
         if n != m.runs_in_shard {
@@ -2094,8 +2321,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
             format!("missing shards: {}", missing.join(", ")),
         ));
     }
-    lines.sort_by_key(|(i, _)| *i);
-    if let Some((pos, (i, _))) = lines.iter().enumerate().find(|(p, (i, _))| *i != *p as u64) {
+    lines.sort_by_key(|(i, _, _)| *i);
+    if let Some((pos, (i, _, _))) = lines
+        .iter()
+        .enumerate()
+        .find(|(p, (i, _, _))| *i != *p as u64)
+    {
         return Err(merge_err(
             out,
             format!("run {pos} is missing or duplicated (found run {i})"),
@@ -2111,14 +2342,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
     m.shard = [0, 1];
     m.runs_in_shard = m.runs_total;
     let mut buf =
-        String::with_capacity(lines.iter().map(|(_, l)| l.len() + 1).sum::<usize>() + 256);
+        String::with_capacity(lines.iter().map(|(_, l, _)| l.len() + 1).sum::<usize>() + 256);
     buf.push_str(head.as_deref().unwrap_or_default());
     buf.push('\n');
     let mut recs = Vec::with_capacity(lines.len());
-    for (i, l) in &lines {
-        buf.push_str(l);
+    for (_, l, r) in lines {
+        buf.push_str(&l);
         buf.push('\n');
-        recs.push(parse_row(&m, l).map_err(|e| merge_err(out, format!("run {i}: {e}")))?);
+        recs.push(r);
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     write_atomic(&out.join("runs.csv"), buf.as_bytes())?;
@@ -2181,6 +2412,107 @@ mod tests {
         assert_eq!(num(f64::NAN), "");
     }
 
+    fn axis(spec: &str) -> Vec<f64> {
+        let v: toml::Value = toml::from_str::<toml::Table>(&format!("a = {spec}"))
+            .ok()
+            .and_then(|t| t.get("a").cloned())
+            .unwrap_or(toml::Value::Boolean(false));
+        let ctx = Ctx {
+            text: "",
+            source: "t",
+        };
+        axis_values(&ctx, "k", &v).unwrap_or_default()
+    }
+
+    #[test]
+    fn logspace_points_are_exact_at_the_ends_and_at_powers_of_ten() {
+        let v = axis("{ logspace = [0.1, 10, 5] }");
+        assert_eq!(v.len(), 5);
+        assert_eq!(v[0], 0.1);
+        assert_eq!(v[2], 1.0, "not 1.0000000000000004");
+        assert_eq!(v[4], 10.0);
+        assert_eq!(num(v[2]), "1.0");
+        assert!((v[1] - 10f64.powf(-0.5)).abs() < 1e-15);
+        assert!((v[3] - 10f64.powf(0.5)).abs() < 1e-15);
+        assert_eq!(
+            axis("{ logspace = [1, 1000, 4] }"),
+            vec![1.0, 10.0, 100.0, 1000.0]
+        );
+        assert_eq!(
+            axis("{ logspace = [0.001, 1000, 7] }"),
+            vec![0.001, 0.01, 0.1, 1.0, 10.0, 100.0, 1000.0]
+        );
+        // Values that are not near a power of ten are left alone.
+        let w = axis("{ logspace = [2, 8, 3] }");
+        assert!((w[1] - 4.0).abs() < 1e-14);
+        assert_eq!(snap_power_of_ten(1.0000000000000004), 1.0);
+        assert_eq!(snap_power_of_ten(1.000000000000002), 1.000000000000002);
+        assert_eq!(snap_power_of_ten(0.30000000000000004), 0.30000000000000004);
+    }
+
+    #[test]
+    fn runs_csv_rows_refuse_non_finite_numbers_and_round_trip_unsimulated_runs() {
+        let m = Manifest {
+            format: FORMAT.into(),
+            name: "t".into(),
+            description: String::new(),
+            base: "b".into(),
+            scenario: "b".into(),
+            base_fingerprint: String::new(),
+            controller: "c".into(),
+            axes: vec![Axis {
+                key: "ppf.lambda".into(),
+                values: vec![1.0, 2.0],
+            }],
+            monte_carlo: None,
+            traces: vec![],
+            plot: PlotSpec::default(),
+            grid_points: 2,
+            runs_per_point: 1,
+            runs_total: 2,
+            d_max: 0.25,
+            fingerprint: String::new(),
+            shard: [0, 1],
+            runs_in_shard: 2,
+        };
+        let rec = Record {
+            index: 1,
+            grid: 1,
+            mc: 0,
+            seed: None,
+            dist: DistDraw::None,
+            x0: [5.0, 0.0],
+            j_u: f64::NAN,
+            j_peak: f64::NAN,
+            j_viol: f64::NAN,
+            iae: f64::NAN,
+            ise: f64::NAN,
+            peak_u: f64::NAN,
+            reaching_time: None,
+            chattering: f64::NAN,
+            saturated_fraction: f64::NAN,
+            violations: None,
+            first_violation: None,
+            stop: StopCode::InfeasibleInitial,
+            stop_t: None,
+        };
+        let line = row(&m, &rec);
+        assert_eq!(line, "1,1,0,2.0,,5.0,0.0,,,,,,,,,,,,infeasible_initial,");
+        let back = parse_row(&m, &line).map(|r| (r.stop, r.x0, r.violations));
+        assert_eq!(back, Ok((StopCode::InfeasibleInitial, [5.0, 0.0], None)));
+        let nan = line.replacen(",,,,,,,,,,,,", ",nan,,,,,,,,,,,", 1);
+        let e = parse_row(&m, &nan).err().unwrap_or_default();
+        assert!(
+            e.contains("column J_u") && e.contains("not a finite"),
+            "{e}"
+        );
+        let bad_axis = line.replacen("1,1,0,2.0,", "1,1,0,inf,", 1);
+        let e = parse_row(&m, &bad_axis).err().unwrap_or_default();
+        assert!(e.contains("column ppf.lambda"), "{e}");
+        let cut = &line[..line.len() - 25];
+        assert!(parse_row(&m, cut).is_err_and(|e| e.starts_with("missing column")));
+    }
+
     #[test]
     fn set_path_edits_numbers_and_arrays() {
         let mut t: toml::Table = toml::from_str(
@@ -2191,7 +2523,9 @@ mod tests {
         assert!(set_path(&mut t, "initial.0.1", 0.5).is_ok());
         assert!(set_path(&mut t, "sim.integrator", 1.0).is_err());
         assert!(set_path(&mut t, "nope.x", 1.0).is_err());
-        assert_eq!(t["ppf"]["rho0"].as_integer(), Some(3));
+        assert_eq!(set_path(&mut t, "ppf.lambdaa", 1.0), Ok(true), "added");
+        assert_eq!(set_path(&mut t, "ppf.rho0", 2.0), Ok(false));
+        assert_eq!(t["ppf"]["rho0"].as_integer(), Some(2));
         assert_eq!(t["initial"][0][1].as_float(), Some(0.5));
     }
 }
