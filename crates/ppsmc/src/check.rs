@@ -86,10 +86,40 @@
 //! eps) and T_tot = T_out + T_in, each next to the time the simulation measures (first
 //! grid time with |s| <= eps0, <= eps, and from tube entry into the residual set); and the
 //! certificates' S, Xi, P and U next to the simulated sup |s|, sup |xi|, J_peak and peak
-//! |u_unsat|. A bound the simulation exceeds (beyond one step dt for times) is reported
-//! as broken. PAPER-NOTES item 5: T_in (mixed) ignores the disturbance and is a
+//! |u_unsat|. PAPER-NOTES item 5: T_in (mixed) ignores the disturbance and is a
 //! fixed-time estimate that can exceed the horizon; the printed Gaussian bound uses eps0
-//! where eps belongs; all time bounds assume the hard sign and an unsaturated command.
+//! where eps belongs.
+//!
+//! Each bound has premises, checked on its run and listed on the report's `premises`
+//! line (with `premises_met` and `premises_not_met` in `--json`):
+//! - time bounds: k0 > dbar (dbar_xi(max(xi0, eps)) first order, d_max second order),
+//!   the hard sign, and a command that never saturated in the run;
+//! - the certificates' S, Xi, P and U: a command that never saturated in the run (they
+//!   are also continuous-time results; that is a caveat, not a checked premise).
+//!
+//! Each bound then has one status (`status` in `--json`):
+//! - `ok`: its premises hold and the simulation stays within it;
+//! - `broken` (text: BROKEN): its premises hold and the simulation exceeds it (by more
+//!   than one step dt for times, or a time the bound promises within the horizon never
+//!   comes);
+//! - `not_applicable` (text: "n/a (premises not met: ...)"): some premise fails in the
+//!   run, so the bound says nothing about the simulation; `exceeded` still says whether
+//!   the simulated value is past it, for information;
+//! - `no_bound` (text: none): its premises hold but the formula gives no value here
+//!   (e.g. no certified P), so there is nothing to compare; the failing condition
+//!   behind it is what counts.
+//!
+//! `broken` in `--json` is true exactly for the status `broken`.
+//!
+//! # Exit code
+//!
+//! - 0: every condition holds and no bound is `broken`;
+//! - 1: at least one condition fails, or at least one bound is `broken` (premises met and
+//!   exceeded by the simulation). Bounds that are `not_applicable` or `no_bound` never
+//!   decide the exit code;
+//! - 2: invalid input: bad command-line arguments, or the scenario does not load
+//!   (unknown name, unreadable file, bad TOML, invalid parameters, a controller that
+//!   cannot be built from them). Any other error is printed on stderr and exits 1.
 
 use crate::cli::Failure;
 use crate::output::fmt3;
@@ -130,6 +160,19 @@ impl Relation {
             Relation::Lt => "<",
             Relation::Le => "<=",
         }
+    }
+    /// The symbol of the negation (what is found when lhs REL rhs fails).
+    pub fn negated_symbol(self) -> &'static str {
+        match self {
+            Relation::Gt => "<=",
+            Relation::Ge => "<",
+            Relation::Lt => ">=",
+            Relation::Le => ">",
+        }
+    }
+    /// Whether the relation is strict (< or >: equal sides fail it).
+    pub fn strict(self) -> bool {
+        matches!(self, Relation::Gt | Relation::Lt)
     }
     /// The signed amount by which the condition holds (negative: fails).
     pub fn margin(self, lhs: f64, rhs: f64) -> f64 {
@@ -213,6 +256,105 @@ impl Condition {
         self.x0 = x0;
         self
     }
+
+    /// What the condition requires and what was found, from its two sides, relation and
+    /// margin. Holding: "LHS = a REL RHS = b, margin m". Failing: "needs LHS REL RHS,
+    /// but LHS = a NOT-REL RHS = b (short by |m|)", never the relation with the found
+    /// values as if it held. With `named = false` the found values are given without
+    /// their names ("needs LHS REL RHS, but a NOT-REL b (short by |m|)").
+    pub fn statement(&self, named: bool) -> String {
+        let value = |name: &str, v: Option<f64>| {
+            if named {
+                format!("{name} = {}", side(v))
+            } else {
+                side(v)
+            }
+        };
+        let lhs = value(&self.lhs_name, self.lhs);
+        let rhs = value(&self.rhs_name, self.rhs);
+        if self.holds {
+            return format!(
+                "{lhs} {} {rhs}, margin {}",
+                self.relation.symbol(),
+                num(self.margin)
+            );
+        }
+        let short = match self.margin {
+            Some(m) if m == 0.0 && self.relation.strict() => {
+                "the two sides are equal, and the inequality is strict".to_string()
+            }
+            Some(m) => format!("short by {}", num(Some(m.abs()))),
+            None => "short by an unbounded amount".to_string(),
+        };
+        format!(
+            "needs {} {} {}, but {lhs} {} {rhs} ({short})",
+            self.lhs_name,
+            self.relation.symbol(),
+            self.rhs_name,
+            self.relation.negated_symbol()
+        )
+    }
+
+    /// Where the condition applies: " [controller]", " x0 = ..." (empty when neither).
+    fn place(&self) -> String {
+        format!(
+            "{}{}",
+            self.controller
+                .as_ref()
+                .map(|k| format!(" [{k}]"))
+                .unwrap_or_default(),
+            self.x0
+                .as_ref()
+                .map(|x| format!(" x0 = {}", fmt_x0(x)))
+                .unwrap_or_default()
+        )
+    }
+
+    /// The one-line summary of the condition, as in the report's summary: "name [k] x0 =
+    /// ...: " followed by [`Condition::statement`] without names.
+    pub fn summary(&self) -> String {
+        format!("{}{}: {}", self.name, self.place(), self.statement(false))
+    }
+}
+
+/// How a bound compares with its simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundStatus {
+    /// Its premises hold and the simulation stays within it.
+    Ok,
+    /// Its premises hold and the simulation exceeds it: `check` exits 1.
+    Broken,
+    /// Some premise fails in this run: the bound says nothing about the simulation,
+    /// whatever the simulated value; never a failure.
+    NotApplicable,
+    /// Its premises hold but the formula gives no value here: nothing to compare.
+    NoBound,
+}
+
+impl BoundStatus {
+    /// The status of a bound: `NotApplicable` when a premise fails, else `Broken` when
+    /// the simulation exceeds it, else `NoBound` without a value, else `Ok`.
+    pub fn of(bound: Option<f64>, exceeded: bool, premises_met: bool) -> Self {
+        if !premises_met {
+            BoundStatus::NotApplicable
+        } else if exceeded {
+            BoundStatus::Broken
+        } else if bound.is_none() {
+            BoundStatus::NoBound
+        } else {
+            BoundStatus::Ok
+        }
+    }
+    /// The label of the text report (6 characters).
+    pub fn label(self) -> &'static str {
+        match self {
+            BoundStatus::Ok => "ok    ",
+            BoundStatus::Broken => "BROKEN",
+            BoundStatus::NotApplicable => "n/a   ",
+            BoundStatus::NoBound => "none  ",
+        }
+    }
 }
 
 /// A bound of the theory next to what the simulation measured.
@@ -224,15 +366,25 @@ pub struct Bound {
     pub bound: Option<f64>,
     /// The simulated counterpart (null when not reached or not simulated).
     pub simulated: Option<f64>,
-    /// Whether the simulation exceeds the bound.
+    /// Whether the simulation exceeds the bound while its premises hold (`status` is
+    /// `broken`): only then does the bound count against the exit code.
     pub broken: bool,
+    /// `ok`, `broken`, `not_applicable` (a premise fails) or `no_bound`.
+    pub status: BoundStatus,
+    /// Whether the simulated value is past the bound, whatever the premises (for a
+    /// `not_applicable` bound: information only).
+    pub exceeded: bool,
+    /// Whether every premise of the bound holds in this run.
+    pub premises_met: bool,
+    /// The premises that fail in this run (empty when `premises_met`).
+    pub premises_not_met: Vec<String>,
     /// Unit ("s" for times).
     pub unit: String,
     /// The paper's equation label(s) or note.
     pub equation: String,
     /// What the simulated value is, and the bound's caveats.
     pub detail: String,
-    /// The premises of the bound and whether they hold in this run.
+    /// The premises of the bound and whether they hold in this run, as text.
     pub premises: String,
     /// The controller's key.
     pub controller: Option<String>,
@@ -295,11 +447,19 @@ impl CheckReport {
     pub fn failed(&self) -> impl Iterator<Item = &Condition> {
         self.conditions.iter().filter(|c| !c.holds)
     }
-    /// The bounds the simulation broke.
+    /// The bounds the simulation broke (premises met and exceeded).
     pub fn broken(&self) -> impl Iterator<Item = &Bound> {
         self.bounds.iter().filter(|b| b.broken)
     }
-    /// 0 when every condition holds and no bound is broken, 1 otherwise.
+    /// The bounds whose premises fail in their run (never a failure).
+    pub fn not_applicable(&self) -> impl Iterator<Item = &Bound> {
+        self.bounds
+            .iter()
+            .filter(|b| b.status == BoundStatus::NotApplicable)
+    }
+    /// 0 when every condition holds and no bound is broken (premises met and exceeded),
+    /// 1 otherwise; bounds whose premises fail (`not_applicable`) or that have no value
+    /// (`no_bound`) do not count.
     pub fn exit_code(&self) -> u8 {
         u8::from(self.failed().next().is_some() || self.broken().next().is_some())
     }
@@ -759,6 +919,15 @@ pub fn num(v: Option<f64>) -> String {
     }
 }
 
+/// The names of the premises that fail, from (holds, name) pairs.
+fn not_met(premises: &[(bool, &str)]) -> Vec<String> {
+    premises
+        .iter()
+        .filter(|(holds, _)| !holds)
+        .map(|(_, name)| (*name).to_string())
+        .collect()
+}
+
 /// A side of a condition: the number, or "unbounded" when it is not finite.
 fn side(v: Option<f64>) -> String {
     v.map(|v| num(Some(v)))
@@ -1190,10 +1359,22 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
             let t_end = scn.sim.t_end;
             let w0 = s0.abs();
             let eta0 = cfg.k0 - dbar_out;
+            // The premises of the bounds, each checked on this run; the text and the
+            // list of those not met come from the same tests.
+            let k0_ok = eta0 > 0.0;
+            let hard = d.sign == SignFn::Hard;
+            let unsaturated = !(m.saturated_fraction > 0.0);
+            let k0_premise = format!("k0 > {dbar_out_name}");
+            let time_not_met = not_met(&[
+                (k0_ok, k0_premise.as_str()),
+                (hard, "hard sign"),
+                (unsaturated, "unsaturated command"),
+            ]);
+            let sup_not_met = not_met(&[(unsaturated, "unsaturated command")]);
             let premise = format!(
-                "premises: k0 > {dbar_out_name} ({}), hard sign ({}), unsaturated command ({}){}.",
-                if eta0 > 0.0 { "holds" } else { "fails" },
-                if d.sign == SignFn::Hard {
+                "premises: {k0_premise} ({}), hard sign ({}), unsaturated command ({}){}.",
+                if k0_ok { "holds" } else { "fails" },
+                if hard {
                     "yes".to_string()
                 } else {
                     format!(
@@ -1201,13 +1382,13 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
                         sign_name(d.sign)
                     )
                 },
-                if m.saturated_fraction > 0.0 {
+                if unsaturated {
+                    "yes".to_string()
+                } else {
                     format!(
                         "no: saturated on {:.2} % of the steps",
                         100.0 * m.saturated_fraction
                     )
-                } else {
-                    "yes".to_string()
                 },
                 if first_order {
                     ""
@@ -1221,17 +1402,23 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
                                  sim: Option<f64>,
                                  what: &str,
                                  caveat: &str| {
-                let broken = match (bound, sim) {
+                let bound = bound.and_then(fin);
+                let exceeded = match (bound, sim) {
                     (Some(b), Some(s)) => s > b + dt * (1.0 + 1e-9),
                     // The bound promises the event within the horizon but it never came.
                     (Some(b), None) => b + dt < t_end && stop.completed(),
                     _ => false,
                 };
+                let status = BoundStatus::of(bound, exceeded, time_not_met.is_empty());
                 bounds.push(Bound {
                     name: name.into(),
-                    bound: bound.and_then(fin),
+                    bound,
                     simulated: sim.and_then(fin),
-                    broken,
+                    broken: status == BoundStatus::Broken,
+                    status,
+                    exceeded,
+                    premises_met: time_not_met.is_empty(),
+                    premises_not_met: time_not_met.clone(),
                     unit: "s".into(),
                     equation: eq.into(),
                     detail: format!(
@@ -1338,13 +1525,18 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
             let mut push_sup =
                 |name: &str, eq: &str, bound: f64, sim: Option<f64>, detail: &str| {
                     let b = fin(bound);
-                    let broken =
+                    let exceeded =
                         matches!((b, sim), (Some(b), Some(s)) if s > b * (1.0 + 1e-9) + 1e-12);
+                    let status = BoundStatus::of(b, exceeded, sup_not_met.is_empty());
                     bounds.push(Bound {
                         name: name.into(),
                         bound: b,
                         simulated: sim.and_then(fin),
-                        broken,
+                        broken: status == BoundStatus::Broken,
+                        status,
+                        exceeded,
+                        premises_met: sup_not_met.is_empty(),
+                        premises_not_met: sup_not_met.clone(),
                         unit: String::new(),
                         equation: eq.into(),
                         detail: detail.into(),
@@ -1424,7 +1616,10 @@ pub fn render(scn: &Scenario, rep: &CheckReport) -> String {
         scn.sim.t_end,
         scn.sim.dt
     );
-    let _ = writeln!(s, "\nConditions (margin > 0: the condition holds)");
+    let _ = writeln!(
+        s,
+        "\nConditions (ok: the relation holds, with its margin; FAIL: what is needed and what was found)"
+    );
     for c in &rep.conditions {
         let at = match (&c.controller, &c.x0) {
             (Some(k), Some(x)) => format!("[{k}, x0 = {}]", fmt_x0(x)),
@@ -1434,23 +1629,18 @@ pub fn render(scn: &Scenario, rep: &CheckReport) -> String {
         };
         let _ = writeln!(
             s,
-            "  {} {} {}: {} = {} {} {} = {}, margin {}   ({})",
+            "  {} {} {}: {}   ({})",
             if c.holds { "ok  " } else { "FAIL" },
             c.name,
             at,
-            c.lhs_name,
-            side(c.lhs),
-            c.relation.symbol(),
-            c.rhs_name,
-            side(c.rhs),
-            num(c.margin),
+            c.statement(true),
             c.equation
         );
         let _ = writeln!(s, "         {}", c.detail);
     }
     let _ = writeln!(
         s,
-        "\nBounds next to the simulation (a bound the simulation exceeds is broken)"
+        "\nBounds next to the simulation (BROKEN: premises met and the simulation exceeds the bound; n/a: a premise fails in the run, so the bound says nothing about it; none: no value to compare)"
     );
     let mut last_premises = String::new();
     for b in &rep.bounds {
@@ -1468,14 +1658,30 @@ pub fn render(scn: &Scenario, rep: &CheckReport) -> String {
         } else {
             format!(" {}", b.unit)
         };
+        let values = format!(
+            "bound {}{unit}, simulated {}{unit}",
+            num(b.bound),
+            num(b.simulated)
+        );
+        let what = match b.status {
+            BoundStatus::NotApplicable => format!(
+                "n/a (premises not met: {}); {values}{}",
+                b.premises_not_met.join(", "),
+                if b.exceeded {
+                    ", past the bound, which is not a failure"
+                } else {
+                    ""
+                }
+            ),
+            BoundStatus::NoBound => format!("{values}: no bound to compare with"),
+            BoundStatus::Ok | BoundStatus::Broken => values,
+        };
         let _ = writeln!(
             s,
-            "  {} {} {}: bound {}{unit}, simulated {}{unit}   ({})",
-            if b.broken { "BROKEN" } else { "ok    " },
+            "  {} {} {}: {what}   ({})",
+            b.status.label(),
             b.name,
             at,
-            num(b.bound),
-            num(b.simulated),
             b.equation
         );
         let _ = writeln!(s, "           {}", b.detail);
@@ -1502,38 +1708,22 @@ pub fn render(scn: &Scenario, rep: &CheckReport) -> String {
     }
     let failed: Vec<&Condition> = rep.failed().collect();
     let broken: Vec<&Bound> = rep.broken().collect();
+    let na: Vec<&Bound> = rep.not_applicable().collect();
     let _ = writeln!(
         s,
-        "\nSummary: {} conditions, {} fail; {} bounds, {} broken.",
+        "\nSummary: {} conditions, {} fail; {} bounds, {} broken, {} n/a (premises not met).",
         rep.conditions.len(),
         failed.len(),
         rep.bounds.len(),
-        broken.len()
+        broken.len(),
+        na.len()
     );
-    for c in failed {
-        let _ = writeln!(
-            s,
-            "  fails: {}{}{}: {} {} {} by {}",
-            c.name,
-            c.controller
-                .as_ref()
-                .map(|k| format!(" [{k}]"))
-                .unwrap_or_default(),
-            c.x0.as_ref()
-                .map(|x| format!(" x0 = {}", fmt_x0(x)))
-                .unwrap_or_default(),
-            side(c.lhs),
-            c.relation.symbol(),
-            side(c.rhs),
-            c.margin
-                .map(|m| num(Some(m.abs())))
-                .unwrap_or("an unbounded amount".into())
-        );
+    for c in &failed {
+        let _ = writeln!(s, "  fails: {}", c.summary());
     }
-    for b in broken {
-        let _ = writeln!(
-            s,
-            "  broken: {}{}{}: simulated {} > bound {}",
+    let place = |b: &Bound| {
+        format!(
+            "{}{}{}",
             b.name,
             b.controller
                 .as_ref()
@@ -1541,16 +1731,49 @@ pub fn render(scn: &Scenario, rep: &CheckReport) -> String {
                 .unwrap_or_default(),
             b.x0.as_ref()
                 .map(|x| format!(" x0 = {}", fmt_x0(x)))
-                .unwrap_or_default(),
-            num(b.simulated),
+                .unwrap_or_default()
+        )
+    };
+    let past = |b: &Bound| match b.simulated {
+        Some(v) => format!("simulated {} > bound {}", num(Some(v)), num(b.bound)),
+        None => format!(
+            "bound {} within the horizon, but never reached in the simulation",
             num(b.bound)
+        ),
+    };
+    for b in &broken {
+        let _ = writeln!(s, "  broken: {}: {} (premises met)", place(b), past(b));
+    }
+    for b in na.iter().filter(|b| b.exceeded) {
+        let _ = writeln!(
+            s,
+            "  n/a: {}: {}, but premises not met ({}), so not a failure",
+            place(b),
+            past(b),
+            b.premises_not_met.join(", ")
         );
     }
+    let code = rep.exit_code();
+    let _ = writeln!(
+        s,
+        "Exit code {code}: {}",
+        if code == 0 {
+            "every condition holds and no bound is broken (n/a bounds do not count).".to_string()
+        } else {
+            format!(
+                "{} failing condition(s), {} broken bound(s) (n/a bounds do not count).",
+                failed.len(),
+                broken.len()
+            )
+        }
+    );
     s
 }
 
 /// `ppsmc check SCENARIO [--json]`: prints the report; the exit code is 0 when every
-/// condition holds and no bound is broken, 1 otherwise; invalid input is 2.
+/// condition holds and no bound is broken (premises met and exceeded), 1 otherwise;
+/// bounds whose premises fail (n/a) never count; invalid input is 2. See the module
+/// docs, "Exit code".
 pub fn run(scenario: &str, json: bool) -> Result<u8, Failure> {
     let scn = scenario::load(scenario)?;
     let rep = evaluate(&scn)?;
