@@ -9,6 +9,7 @@
 //! an error, not a panic.
 
 use std::ffi::OsString;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -412,8 +413,8 @@ impl Extent {
     }
 }
 
-/// The finite (x, y) pairs of two columns, split into runs wherever a value is not finite,
-/// each run decimated to at most [`MAX_POINTS`] points.
+/// The finite (x, y) pairs of two columns (pulled into ±[`AXIS_LIMIT`]), split into runs
+/// wherever a value is not finite, each run decimated to at most [`MAX_POINTS`] points.
 fn segments<'v>(
     xs: impl IntoIterator<Item = &'v f64>,
     ys: impl IntoIterator<Item = f64>,
@@ -422,7 +423,7 @@ fn segments<'v>(
     let mut cur: Vec<(f64, f64)> = Vec::new();
     for (&x, y) in xs.into_iter().zip(ys) {
         if x.is_finite() && y.is_finite() {
-            cur.push((x, y));
+            cur.push((clamp_coord(x), clamp_coord(y)));
         } else if !cur.is_empty() {
             out.push(std::mem::take(&mut cur));
         }
@@ -565,24 +566,97 @@ fn legend_fracs(labels: &[&str], plot_px: (f64, f64)) -> (f64, f64) {
     (w / plot_px.0, h / plot_px.1)
 }
 
-/// Shortest readable form of a value (about 4 significant digits).
+/// Shortest readable form of a value (about 4 significant digits); see [`fmt_sig`].
 fn fmt_num(v: f64) -> String {
+    fmt_sig(v, 4)
+}
+
+/// The one number formatter of the figures (tick labels of every numeric axis, heat-map
+/// cells, legend values): scientific notation with `sig - 1` significant digits, trailing
+/// zeros trimmed (`1.5e90`, `1.97e199`, `1e-4`), when |v| >= 1e5 or 0 < |v| < 1e-3;
+/// otherwise a decimal with about `sig` significant digits, trailing zeros trimmed
+/// (`1.5`, `-2.25`, `1235`). Zero, of either sign, is `0`; a non-finite value is `n/a`.
+fn fmt_sig(v: f64, sig: usize) -> String {
     if !v.is_finite() {
         return "n/a".into();
     }
     if v == 0.0 {
         return "0".into();
     }
+    let sig = sig.clamp(2, 17);
     let a = v.abs();
     if !(1e-3..1e5).contains(&a) {
-        return format!("{v:.2e}");
+        let s = format!("{v:.prec$e}", prec = sig - 2);
+        return match s.split_once('e') {
+            Some((mantissa, exp)) => format!("{}e{exp}", trim_decimals(mantissa)),
+            None => s,
+        };
     }
-    let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
-    let s = format!("{v:.decimals$}");
+    let decimals = (sig as i32 - 1 - a.log10().floor() as i32).clamp(0, 17) as usize;
+    trim_decimals(&format!("{v:.decimals$}")).to_string()
+}
+
+/// `"1.2500"` -> `"1.25"`, `"3.000"` -> `"3"`; a string without a decimal point is kept.
+fn trim_decimals(s: &str) -> &str {
     if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
+        s.trim_end_matches('0').trim_end_matches('.')
     } else {
         s
+    }
+}
+
+/// No axis end lies beyond ±this, and no drawn coordinate either (see [`clamp_coord`]):
+/// plotters' tick search needs a finite span (2e300 at most here), and an infinite one
+/// (±1e308 data) makes it loop forever.
+const AXIS_LIMIT: f64 = 1e300;
+/// The smallest axis span; a narrower range is widened around its middle.
+const MIN_AXIS_SPAN: f64 = 1e-200;
+
+/// The coordinate range of a chart axis, from the wanted `(lo, hi)`: every
+/// `build_cartesian_2d` goes through here, so plotters always gets a finite range with a
+/// finite, positive span. Ends beyond ±[`AXIS_LIMIT`] (or infinite) are clamped to it, a
+/// NaN end is replaced by the other end (or the range is 0..1), and a range narrower than
+/// [`MIN_AXIS_SPAN`] or 1e-12 of its magnitude is widened around its middle.
+fn axis_range((a, b): (f64, f64)) -> Range<f64> {
+    let fix = |v: f64| (!v.is_nan()).then(|| v.clamp(-AXIS_LIMIT, AXIS_LIMIT));
+    let (lo, hi) = match (fix(a), fix(b)) {
+        (Some(a), Some(b)) => (a.min(b), a.max(b)),
+        (Some(v), None) | (None, Some(v)) => (v, v),
+        (None, None) => (0.0, 1.0),
+    };
+    let mag = lo.abs().max(hi.abs());
+    if hi - lo >= (mag * 1e-12).max(MIN_AXIS_SPAN) {
+        return lo..hi;
+    }
+    let mid = lo / 2.0 + hi / 2.0;
+    let w = (mag * 0.1).max(0.5);
+    (mid - w).max(-AXIS_LIMIT)..(mid + w).min(AXIS_LIMIT)
+}
+
+/// A value to draw, pulled into ±[`AXIS_LIMIT`] so that it lies inside an axis built by
+/// [`axis_range`] from the data (plotters does not clip polygons, and a vertex millions of
+/// plot heights away would make the fill sweep over billions of pixel rows).
+fn clamp_coord(v: f64) -> f64 {
+    v.clamp(-AXIS_LIMIT, AXIS_LIMIT)
+}
+
+/// Tick-label formatter of an axis over `range` with at most `ticks` labels:
+/// [`fmt_sig`] with enough significant digits to tell neighbouring ticks apart (at least
+/// 4), and rounding noise around zero (e.g. `-1.4e-17` for the tick at 0) printed as `0`.
+fn tick_formatter(range: &Range<f64>, ticks: usize) -> impl Fn(&f64) -> String + use<> {
+    let span = (range.end - range.start).abs();
+    // Plotters' tick step is at least span / ticks.
+    let step = span / ticks.max(1) as f64;
+    let mag = range.start.abs().max(range.end.abs());
+    let sig = if step > 0.0 && step.is_finite() && mag > 0.0 && mag.is_finite() {
+        (mag.log10().floor() - step.log10().floor() + 1.0).clamp(4.0, 15.0) as usize
+    } else {
+        4
+    };
+    let zero = step * 1e-6;
+    move |v: &f64| {
+        let v = if v.abs() <= zero { 0.0 } else { *v };
+        fmt_sig(v, sig)
     }
 }
 
@@ -673,7 +747,20 @@ where
         (f64::from(w) - f64::from(Y_LABEL_AREA + ml + mr)).max(50.0),
         (f64::from(h) - f64::from(X_LABEL_AREA + mt + mb) - caption_px).max(50.0),
     );
-    let (y, pos) = fit_legend(&legend.data, &legend.labels, plot, x, y);
+    let x = axis_range(x);
+    let y = axis_range(y);
+    let (y, pos) = fit_legend(
+        &legend.data,
+        &legend.labels,
+        plot,
+        (x.start, x.end),
+        (y.start, y.end),
+    );
+    let y = axis_range(y);
+    const X_TICKS: usize = 9;
+    const Y_TICKS: usize = 8;
+    let x_fmt = tick_formatter(&x, X_TICKS);
+    let y_fmt = tick_formatter(&y, Y_TICKS);
     let mut builder = ChartBuilder::on(area);
     if !text.caption.is_empty() {
         builder.caption(text.caption, bold(CAPTION_PX));
@@ -685,13 +772,15 @@ where
         .margin_right(mr)
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA)
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+        .build_cartesian_2d(x, y)?;
     chart
         .configure_mesh()
         .x_desc(text.x_desc)
         .y_desc(text.y_desc)
-        .x_labels(9)
-        .y_labels(8)
+        .x_labels(X_TICKS)
+        .y_labels(Y_TICKS)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
         .label_style(font(TICK_PX))
         .axis_desc_style(font(AXIS_DESC_PX))
         .bold_line_style(GRID)
@@ -871,13 +960,15 @@ impl SecondOrder<'_, '_> {
     }
 }
 
-/// The time span of all series (no margin: the curves start and end at the frame).
+/// The time span of all series (no margin: the curves start and end at the frame), as a
+/// drawable axis range (see [`axis_range`]).
 fn time_range(series: &[Series<'_>]) -> (f64, f64) {
     let mut t = Extent::new();
     for s in series {
         t.add_all(&s.trace.t);
     }
-    t.padded(0.0)
+    let r = axis_range(t.padded(0.0));
+    (r.start, r.end)
 }
 
 /// The y extent of a set of lines.
@@ -1274,7 +1365,7 @@ where
     for &i in &order {
         let (lo, hi) = (fig.min[i], fig.max[i]);
         if lo.is_finite() && hi.is_finite() {
-            cur.push((fig.xs[i], lo, hi));
+            cur.push((clamp_coord(fig.xs[i]), clamp_coord(lo), clamp_coord(hi)));
         } else if !cur.is_empty() {
             band_runs.push(std::mem::take(&mut cur));
         }
@@ -1406,14 +1497,15 @@ where
         z.add_all(row);
     }
     let any_missing = fig.values.iter().flatten().any(|v| !v.is_finite());
-    let (z_lo, z_hi) = if z.is_empty() {
+    let z_range = axis_range(if z.is_empty() {
         (0.0, 1.0)
     } else if z.hi - z.lo <= 1e-12 * z.hi.abs().max(1e-300) {
         z.padded(0.0)
     } else {
         (z.lo, z.hi)
-    };
-    let frac = |v: f64| (v - z_lo) / (z_hi - z_lo);
+    });
+    let (z_lo, z_hi) = (z_range.start, z_range.end);
+    let frac = |v: f64| (clamp_coord(v) - z_lo) / (z_hi - z_lo);
 
     let x_fmt = |v: &f64| {
         grid_index(*v, nx)
@@ -1437,7 +1529,10 @@ where
         .margin_right(16)
         .x_label_area_size(56)
         .y_label_area_size(y_label_area)
-        .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)?;
+        .build_cartesian_2d(
+            axis_range((-0.5, nx as f64 - 0.5)),
+            axis_range((-0.5, ny as f64 - 0.5)),
+        )?;
     chart
         .configure_mesh()
         .disable_mesh()
@@ -1503,9 +1598,11 @@ where
         ))?;
         bar.draw(&Text::new("no value", (46, y), style))?;
     }
-    let z_chars = [z_lo, z_hi]
+    const Z_TICKS: usize = 8;
+    let z_fmt = tick_formatter(&z_range, Z_TICKS);
+    let z_chars = [z_lo, z_hi, (z_lo + z_hi) / 2.0]
         .iter()
-        .map(|v| fmt_num(*v).chars().count())
+        .map(|v| z_fmt(v).chars().count())
         .max()
         .unwrap_or(4) as f64;
     let bar_label_area = (z_chars * 0.62 * TICK_PX + 46.0) as u32;
@@ -1514,7 +1611,7 @@ where
         .margin_bottom(8 + 56)
         .margin_left(14)
         .set_label_area_size(LabelAreaPosition::Right, bar_label_area)
-        .build_cartesian_2d(0.0..1.0, z_lo..z_hi)?;
+        .build_cartesian_2d(axis_range((0.0, 1.0)), z_range)?;
     let steps = 240;
     cb.draw_series((0..steps).map(|k| {
         let a = z_lo + (z_hi - z_lo) * k as f64 / steps as f64;
@@ -1526,7 +1623,8 @@ where
         .disable_mesh()
         .disable_x_axis()
         .y_desc(fig.z_label)
-        .y_labels(8)
+        .y_labels(Z_TICKS)
+        .y_label_formatter(&z_fmt)
         .label_style(font(TICK_PX))
         .axis_desc_style(font(AXIS_DESC_PX))
         .axis_style(RGBColor(60, 60, 60))
@@ -1715,7 +1813,196 @@ mod tests {
         assert_eq!(fmt_num(0.30000000000000004), "0.3");
         assert_eq!(fmt_num(6.097), "6.097");
         assert_eq!(fmt_num(1234.56), "1235");
-        assert_eq!(fmt_num(1e-5), "1.00e-5");
+        assert_eq!(fmt_num(1e-5), "1e-5");
         assert_eq!(fmt_num(0.0), "0");
+    }
+
+    #[test]
+    fn label_format_is_short_and_never_negative_zero() {
+        let cases = [
+            (0.0, "0"),
+            (-0.0, "0"),
+            (1.5, "1.5"),
+            (-2.25, "-2.25"),
+            (123456.0, "1.23e5"),
+            (1.97e199, "1.97e199"),
+            (-1.5e90, "-1.5e90"),
+            (0.0001, "1e-4"),
+            (1e-300, "1e-300"),
+            (99999.0, "99999"),
+            (0.001, "0.001"),
+            (f64::NAN, "n/a"),
+        ];
+        for (v, want) in cases {
+            assert_eq!(fmt_num(v), want, "fmt_num({v:e})");
+        }
+        // Tick labels: rounding noise at zero reads 0; huge ticks are short.
+        let f = tick_formatter(&(-0.5..0.5), 8);
+        assert_eq!(f(&-1.3877787807814457e-17), "0");
+        assert_eq!(f(&-0.0), "0");
+        assert_eq!(f(&-0.2), "-0.2");
+        let f = tick_formatter(&(-1e300..1e300), 8);
+        assert_eq!(f(&-5e299), "-5e299");
+        assert_eq!(f(&0.0), "0");
+        for v in [1.97e199, 1e90, -3.3e120] {
+            assert!(f(&v).len() <= 10, "{}", f(&v));
+        }
+        // A narrow axis far from zero still tells its ticks apart.
+        let f = tick_formatter(&(1000.0..1001.0), 8);
+        assert_eq!(f(&1000.2), "1000.2");
+        assert_eq!(f(&1000.4), "1000.4");
+    }
+
+    #[test]
+    fn axis_ranges_are_finite_and_plotters_finds_ticks() {
+        use plotters::coord::ranged1d::Ranged;
+        let m = f64::MAX;
+        let cases = [
+            (-1.06e308, 1.06e308),
+            (-1e308, 1e308),
+            (f64::NEG_INFINITY, f64::INFINITY),
+            (-m, m),
+            (m, m),
+            (-m, -m),
+            (f64::NAN, f64::NAN),
+            (f64::NAN, 3.0),
+            (0.0, f64::INFINITY),
+            (1e300, 1e300),
+            (0.0, 0.0),
+            (1e-310, 2e-310),
+            (1e-300, 3e-300),
+            (1e20, 1e20 + 1.0),
+            (5.0, -5.0),
+            (-0.5, 0.5),
+        ];
+        for (a, b) in cases {
+            let r = axis_range((a, b));
+            let span = r.end - r.start;
+            assert!(
+                r.start.is_finite() && r.end.is_finite() && span.is_finite() && span > 0.0,
+                "({a:e}, {b:e}) -> {r:?}"
+            );
+            assert!(r.start >= -AXIS_LIMIT && r.end <= AXIS_LIMIT, "{r:?}");
+            let inside = |v: f64| (-AXIS_LIMIT..=AXIS_LIMIT).contains(&v);
+            if inside(a)
+                && inside(b)
+                && (b - a).abs() > MIN_AXIS_SPAN.max(1e-9 * a.abs().max(b.abs()))
+            {
+                assert_eq!(r, a.min(b)..a.max(b), "a drawable range is kept");
+            }
+            let ticks = RangedCoordf64::from(r.clone()).key_points(8);
+            assert!(!ticks.is_empty() && ticks.len() <= 8, "{r:?}: {ticks:?}");
+            assert!(ticks.iter().all(|t| t.is_finite()), "{r:?}: {ticks:?}");
+        }
+        assert_eq!(axis_range((-0.5, 2.0)), -0.5..2.0);
+    }
+
+    /// Runs `f` on a thread; fails instead of hanging if it takes longer than a minute.
+    fn within_a_minute(what: &str, f: impl FnOnce() -> Result<()> + Send + 'static) {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(f().map_err(|e| format!("{e:#}")));
+        });
+        match rx.recv_timeout(std::time::Duration::from_secs(60)) {
+            Ok(r) => r.unwrap_or_else(|e| panic!("{what}: {e}")),
+            Err(_) => panic!("{what}: still drawing after 60 s (hang)"),
+        }
+    }
+
+    #[test]
+    fn extreme_values_render_and_finish() {
+        let dir = tempfile::tempdir().unwrap();
+        // rho0 = 1e308: the envelope ±1e308 (its span overflows to infinity) around a
+        // trace that blows up to 1e199.
+        let mut tr = trace(400);
+        for (k, v) in tr.rho.iter_mut().enumerate() {
+            *v = 1e308 * (-(k as f64) * 1e-3).exp();
+        }
+        for k in 0..tr.t.len() {
+            let g = 10f64.powf(k as f64 / 2.0).min(1.97e199);
+            tr.e1[k] *= g;
+            tr.e2[k] = -tr.e2[k] * g;
+            tr.u[k] = if k % 2 == 0 { g } else { -g };
+        }
+        tr.e1[7] = f64::MAX;
+        tr.u[9] = -f64::MAX;
+        let mut other = trace(400);
+        other.e1[100] = f64::INFINITY;
+        let traces: &'static [Trace] = Box::leak(Box::new([tr, other]));
+        let stem = dir.path().to_path_buf();
+        let series = || {
+            vec![
+                Series {
+                    label: "blow-up".into(),
+                    trace: &traces[0],
+                },
+                Series {
+                    label: "tame".into(),
+                    trace: &traces[1],
+                },
+            ]
+        };
+        let d = stem.clone();
+        within_a_minute("second_order_figure", move || {
+            second_order_figure(&d.join("f2"), "rho0 = 1e308", &series())
+        });
+        let d = stem.clone();
+        within_a_minute("first_order_figure", move || {
+            first_order_figure(&d.join("f1"), "rho0 = 1e308", &series(), &[])
+        });
+        let d = stem.clone();
+        within_a_minute("sweep_line", move || {
+            sweep_line(
+                &d.join("l"),
+                "huge",
+                "x",
+                "y",
+                &[1.0, 1e308, -1e308],
+                &[1e199, -f64::MAX, 0.0],
+                &[-1e308, -f64::MAX, -1.0],
+                &[1e308, f64::MAX, 1.0],
+            )
+        });
+        let d = stem.clone();
+        within_a_minute("sweep_heatmap", move || {
+            sweep_heatmap(
+                &d.join("h"),
+                "huge",
+                "x",
+                "y",
+                "z",
+                &[1.0, 2.0],
+                &[1e300, 1e308],
+                &[vec![-f64::MAX, 1e199], vec![f64::MAX, f64::NAN]],
+            )
+        });
+        for name in ["f2", "f1", "l", "h"] {
+            for ext in ["png", "svg"] {
+                let p = with_ext(&stem.join(name), ext);
+                assert!(
+                    std::fs::metadata(&p).unwrap().len() > 1000,
+                    "{}",
+                    p.display()
+                );
+            }
+        }
+        // Tick labels are short: no 90-digit decimals in the vector figure.
+        let svg = std::fs::read_to_string(with_ext(&stem.join("f2"), "svg")).unwrap();
+        // Text contents are the lines that are not tags.
+        let longest_number = svg
+            .lines()
+            .filter(|l| !l.trim_start().starts_with('<'))
+            .flat_map(|l| l.split(|c: char| !(c.is_ascii_digit() || c == '.')))
+            .map(str::len)
+            .max()
+            .unwrap_or(0);
+        assert!(
+            longest_number < 10,
+            "a {longest_number}-character number in a label"
+        );
+        assert!(
+            svg.contains("e307") || svg.contains("e300"),
+            "scientific ticks"
+        );
     }
 }
