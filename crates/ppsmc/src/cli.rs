@@ -19,8 +19,10 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Evaluate every sufficient condition and bound of the paper's theory for a
-    /// scenario, next to a simulation of it. Exit code 0 when every condition holds, 1
-    /// when one fails (or a bound is broken by the simulation), 2 for invalid input.
+    /// scenario, next to a simulation of it. Exit code 0 when every condition holds and
+    /// no bound is broken, 1 when a condition fails or the simulation exceeds a bound
+    /// whose premises all hold (a bound whose premises fail is n/a and never counts),
+    /// 2 for invalid input.
     Check {
         /// Scenario: a built-in name (paper-first-order, paper-second-order,
         /// paper-second-order-certified) or the path of a scenario TOML file.

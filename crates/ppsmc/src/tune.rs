@@ -1272,14 +1272,10 @@ pub fn run(scenario: &str, o: &TuneOptions, out: Option<&Path>) -> Result<u8, Fa
     println!("\nconditions of the tuned design (ppsmc check):");
     for c in &rep.conditions {
         println!(
-            "  {} {}: {} = {} {} {} = {} (margin {})",
+            "  {} {}: {} (margin {})",
             if c.holds { "ok  " } else { "FAIL" },
             c.name,
-            c.lhs_name,
-            check::num(c.lhs),
-            c.relation.symbol(),
-            c.rhs_name,
-            check::num(c.rhs),
+            c.statement(true),
             check::num(c.margin)
         );
     }
