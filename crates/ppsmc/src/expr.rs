@@ -30,6 +30,25 @@ impl Compiled {
         order: Order,
         params: &IndexMap<String, f64>,
     ) -> Result<Self, (String, String)> {
+        for name in params.keys() {
+            let reserved = ["x", "e1", "e2", "t"].contains(&name.as_str());
+            let identifier = name
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+            // A function name (sin, exp, ...) does not parse as a lone variable.
+            let variable = exmex::parse::<f64>(name)
+                .is_ok_and(|e| e.var_names().len() == 1 && e.var_names()[0] == *name);
+            if reserved || !identifier || !variable {
+                return Err((
+                    format!("plant.params.{name}"),
+                    format!(
+                        "`{name}` cannot name a parameter: names are identifiers (letters, digits, _; not starting with a digit) other than x, e1, e2, t and the expression functions (sin, exp, ...)"
+                    ),
+                ));
+            }
+        }
         let expr = exmex::parse::<f64>(text).map_err(|e| {
             (
                 key.to_string(),

@@ -891,6 +891,12 @@ impl Scenario {
                         format!("f is not finite ({fv}) at initial condition {i}, t = 0"),
                     ));
                 }
+                if !gv.is_finite() {
+                    return Err((
+                        "plant.g".into(),
+                        format!("g is not finite ({gv}) at initial condition {i}, t = 0"),
+                    ));
+                }
                 if !(gv.abs() >= g_min) {
                     return Err((
                         "plant.g".into(),
@@ -933,6 +939,12 @@ impl Scenario {
                 return Err((
                     format!("{prefix}.c"),
                     "c is required for second-order laws".into(),
+                ));
+            }
+            if !kind.second_order() && spec.c.is_some() {
+                return Err((
+                    format!("{prefix}.c"),
+                    "c (the surface slope) is not used by first_order_ppf, whose surface is xi itself; remove it".into(),
                 ));
             }
             if let K0Spec::Guideline { guideline } = spec.gain.k0

@@ -1227,12 +1227,13 @@ pub fn run(scenario: &str, o: &TuneOptions, out: Option<&Path>) -> Result<u8, Fa
         );
         match res.smallest_u_max {
             Some(u) => println!(
-                "The smallest u_max for which a design was found: {u:.4} (searched upward by x 1.25, then bisected)."
+                "The smallest u_max for which a design was found: {} (searched upward by x 1.25, then bisected).",
+                check::num(Some(u))
             ),
             None => println!(
                 "None was found up to u_max = {} (1.25^16 = 35.5 x the limit) either.",
                 res.u_max
-                    .map(|u| format!("{:.4}", u * 1.25_f64.powi(16)))
+                    .map(|u| check::num(Some(u * 1.25_f64.powi(16))))
                     .unwrap_or("-".into())
             ),
         }

@@ -129,3 +129,71 @@ fn empty_name_writes_into_its_own_folder() {
     assert!(dir.path().join("results/scenario/metrics.json").exists());
     assert!(!dir.path().join("results/metrics.json").exists());
 }
+
+/// A pendulum expression plant (scenarios/examples) with one more `[plant.params]` entry.
+fn pendulum_with_param(name: &str) -> String {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/examples/pendulum.toml"
+    ))
+    .unwrap();
+    text.replace("grav = 9.81", &format!("grav = 9.81\n{name} = 1.0"))
+        .replace("t_end = 10.0", "t_end = 0.05")
+}
+
+#[test]
+fn parameter_names_that_shadow_variables_or_functions_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["e1", "t", "sin", "exp", "\"2x\""] {
+        let (code, err) = run(dir.path(), &pendulum_with_param(name));
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains("cannot name a parameter"), "{name}: {err}");
+    }
+    let (code, err) = run(dir.path(), &pendulum_with_param("gain_2"));
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn a_non_finite_input_gain_is_named_as_such() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = pendulum_with_param("gain_2");
+    let g_line = text
+        .lines()
+        .find(|l| l.starts_with("g = "))
+        .unwrap()
+        .to_string();
+    let (code, err) = run(dir.path(), &text.replace(&g_line, "g = \"sqrt(-1)\""));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("g is not finite (NaN)"), "{err}");
+}
+
+#[test]
+fn c_on_the_first_order_law_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/paper-first-order.toml"
+    ))
+    .unwrap();
+    let at = text.find("law = \"first_order_ppf\"").unwrap();
+    let text = format!("{}c = 1.0\n{}", &text[..at], &text[at..]);
+    let (code, err) = run(dir.path(), &text);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("c (the surface slope) is not used by first_order_ppf"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_values_are_shown_with_what_they_are_compared_with() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = concat!(paper_second_order!("v", "0.1"), paper_ppf_controller!())
+        .replace("rho_inf = 0.35", "rho_inf = 3.0");
+    let (code, err) = run(dir.path(), &text);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("rho0 must be > rho_inf (got 2.5, rho_inf = 3)"),
+        "{err}"
+    );
+}
