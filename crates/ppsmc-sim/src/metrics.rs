@@ -130,7 +130,9 @@ impl Recorder for MetricsAcc {
         self.prev = Some([r.t, a, sq, r.u, ex]);
     }
     /// The exit sample with the last applied command held (see [`Exit::row`]); its s is
-    /// not known, and does not count for the reaching time.
+    /// not known, and does not count for the reaching time. Out of line: it runs once,
+    /// and a second inlined copy of `record` would weigh on the hot loop's code.
+    #[inline(never)]
     fn exit(&mut self, exit: &Exit) {
         let Some([_, _, _, u, _]) = self.prev else {
             return;

@@ -266,6 +266,7 @@ impl Recorder for Trace {
         self.saturated.push(r.saturated);
         self.d.push(r.d);
     }
+    #[inline(never)]
     fn exit(&mut self, exit: &Exit) {
         if let Some(last) = self.len().checked_sub(1).and_then(|k| self.row(k)) {
             self.record(&exit.row(&last));
