@@ -23,6 +23,43 @@ struct Compiled {
     sources: Vec<Source>,
 }
 
+/// The functions of the expression language named in error messages (a test checks
+/// that each parses).
+const FUNCTIONS: [&str; 23] = [
+    "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "exp", "ln", "log",
+    "log2", "log10", "sqrt", "cbrt", "abs", "signum", "floor", "ceil", "round", "trunc", "fract",
+];
+
+/// The first name in `text` written as a call, `name(`, that the expression language
+/// does not know as a function.
+fn unknown_function(text: &str) -> Option<String> {
+    let chars: Vec<char> = text.chars().collect();
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars.get(i).copied()?;
+        if c.is_ascii_alphabetic() || c == '_' {
+            let start = i;
+            while chars
+                .get(i)
+                .is_some_and(|c| c.is_ascii_alphanumeric() || *c == '_')
+            {
+                i += 1;
+            }
+            let name: String = chars.get(start..i)?.iter().collect();
+            let mut j = i;
+            while chars.get(j).is_some_and(|c| c.is_whitespace()) {
+                j += 1;
+            }
+            if chars.get(j) == Some(&'(') && exmex::parse::<f64>(&format!("{name}(1)")).is_err() {
+                return Some(name);
+            }
+        } else {
+            i += 1;
+        }
+    }
+    None
+}
+
 impl Compiled {
     fn new(
         text: &str,
@@ -50,10 +87,14 @@ impl Compiled {
             }
         }
         let expr = exmex::parse::<f64>(text).map_err(|e| {
-            (
-                key.to_string(),
-                format!("cannot parse expression `{text}`: {e}"),
-            )
+            let message = match unknown_function(text) {
+                Some(name) => format!(
+                    "unknown function `{name}` in `{text}` (functions: {})",
+                    FUNCTIONS.join(", ")
+                ),
+                None => format!("cannot parse expression `{text}`: {e}"),
+            };
+            (key.to_string(), message)
         })?;
         let state_names: &[&str] = match order {
             Order::First => &["x"],
@@ -146,5 +187,24 @@ impl Plant for ExprPlant {
     #[inline]
     fn model(&self, t: f64, x: &State) -> (f64, f64) {
         (self.f.eval(t, x), self.g.eval(t, x))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{FUNCTIONS, unknown_function};
+
+    #[test]
+    fn every_listed_function_parses_and_unknown_calls_are_named() {
+        for f in FUNCTIONS {
+            assert!(exmex::parse::<f64>(&format!("{f}(1)")).is_ok(), "{f}");
+            assert_eq!(unknown_function(&format!("2*{f}(e1)")), None, "{f}");
+        }
+        assert_eq!(unknown_function("foo(e1)").as_deref(), Some("foo"));
+        assert_eq!(
+            unknown_function("sin(e1) + bar (e2)").as_deref(),
+            Some("bar")
+        );
+        assert_eq!(unknown_function("e1*(e2+1)"), None);
     }
 }

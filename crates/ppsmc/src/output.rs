@@ -5,6 +5,24 @@ use ppsmc_sim::metrics::Metrics;
 use serde::Serialize;
 use std::path::Path;
 
+/// Creates the output folder `dir` (and its parents). A path that exists and is not a
+/// folder is a usage error (exit 2, naming `--out`), not an I/O failure.
+pub fn create_out_dir(dir: &Path) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(crate::scenario::ScenarioError {
+            source_name: "--out".into(),
+            key: None,
+            line: None,
+            message: format!(
+                "{} exists and is not a folder; give a folder (it is created if missing)",
+                dir.display()
+            ),
+        }
+        .into());
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))
+}
+
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));

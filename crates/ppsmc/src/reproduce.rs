@@ -153,8 +153,8 @@ fn first_x0(scn: &Scenario) -> Result<State> {
 
 /// Runs everything and writes the files into `out`.
 pub fn run(out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out.join("traces"))
-        .with_context(|| format!("creating {}", out.display()))?;
+    crate::output::create_out_dir(out)?;
+    crate::output::create_out_dir(&out.join("traces"))?;
     let mut report = String::new();
     let so = scenario::load("paper-second-order")?;
     let cert = scenario::load("paper-second-order-certified")?;

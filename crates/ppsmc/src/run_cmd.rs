@@ -173,7 +173,7 @@ pub fn run(scenario: &str, out: Option<&Path>) -> Result<MetricsFile> {
 
 /// Runs a validated scenario and writes its files into `out`.
 pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    crate::output::create_out_dir(out)?;
     let mut entries = IndexMap::new();
     let mut traces: Vec<(String, Trace)> = Vec::new();
     let mut infeasible = Vec::new();

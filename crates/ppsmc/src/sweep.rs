@@ -2034,7 +2034,7 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
             m.name, m.controller
         );
     }
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    crate::output::create_out_dir(&out)?;
     let total = m.runs_total;
     let in_shard = if shard.k < total {
         (total - shard.k).div_ceil(shard.n)
@@ -2351,7 +2351,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
         buf.push('\n');
         recs.push(r);
     }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    crate::output::create_out_dir(out)?;
     write_atomic(&out.join("runs.csv"), buf.as_bytes())?;
     drop(buf);
     for d in dirs {

@@ -197,3 +197,34 @@ fn bad_values_are_shown_with_what_they_are_compared_with() {
         "{err}"
     );
 }
+
+#[test]
+fn an_out_path_that_is_a_file_is_a_usage_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "afile", "x");
+    for args in [
+        vec!["run", "paper-second-order", "--out"],
+        vec!["reproduce", "--out"],
+    ] {
+        let mut a = args.clone();
+        a.push(file.to_str().unwrap());
+        let out = bin().args(&a).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("exists and is not a folder"), "{err}");
+    }
+}
+
+#[test]
+fn an_unknown_function_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = pendulum_with_param("gain_2");
+    let f_line = text
+        .lines()
+        .find(|l| l.starts_with("f = "))
+        .unwrap()
+        .to_string();
+    let (code, err) = run(dir.path(), &text.replace(&f_line, "f = \"foo(e1) + e2\""));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("unknown function `foo`"), "{err}");
+}
