@@ -227,12 +227,36 @@ pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
     for n in &file.infeasible_initial {
         println!("  note: {n}");
     }
+    for stale in stale_traces(out, &traces) {
+        println!(
+            "  note: {stale} in {} is from an earlier run (this run did not write it)",
+            out.display()
+        );
+    }
     println!(
         "\nWrote {} (metrics.json, trace_*.csv{})",
         out.display(),
         if figure { ", figure.png/.svg" } else { "" }
     );
     Ok(file)
+}
+
+/// The `trace_*.csv` files in `out` that this run did not write (left by an earlier run
+/// into the same folder; they are not removed).
+fn stale_traces(out: &Path, traces: &[(String, Trace)]) -> Vec<String> {
+    let written: Vec<String> = traces
+        .iter()
+        .map(|(k, _)| format!("trace_{}.csv", file_safe(k)))
+        .collect();
+    let Ok(dir) = std::fs::read_dir(out) else {
+        return Vec::new();
+    };
+    let mut stale: Vec<String> = dir
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.starts_with("trace_") && n.ends_with(".csv") && !written.contains(n))
+        .collect();
+    stale.sort();
+    stale
 }
 
 /// A stop reason in words, naming the scenario's tolerance for |g|.

@@ -71,7 +71,8 @@
 //!
 //! - `runs.csv`: `index,grid_point,mc_run,<one column per axis>,seed,<draws>,e1_0,e2_0,`
 //!   `J_u,J_peak,J_viol,IAE,ISE,peak_u,reaching_time,chattering,saturated_fraction,`
-//!   `violation_intervals,first_violation_t,stop,stop_t`. `<draws>` are
+//!   `violation_intervals,first_violation_t,stop,stop_t` (first-order plants: e1_0 is
+//!   x(0), e2_0 is 0). `<draws>` are
 //!   `d_amplitude,d_omega,d_phase` (sine) or `d_bound,d_tau,d_seed` (random). Numbers in
 //!   Rust's shortest round-trip form; an absent value (no seed, never reached, horizon
 //!   reached) is empty, never NaN. `stop` is `horizon`, `envelope_left`, `non_finite`,

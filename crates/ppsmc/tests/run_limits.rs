@@ -228,3 +228,23 @@ fn an_unknown_function_is_named() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("unknown function `foo`"), "{err}");
 }
+
+#[test]
+fn stale_traces_from_an_earlier_run_are_pointed_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("trace_old.csv"), "t\n0\n").unwrap();
+    let text = concat!(paper_second_order!("st", "0.05"), paper_ppf_controller!());
+    let f = write(dir.path(), "s.toml", text);
+    let r = bin()
+        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(text.contains("trace_old.csv"), "{text}");
+    assert!(text.contains("from an earlier run"), "{text}");
+    assert!(!text.contains("trace_ppf.csv in"), "{text}");
+    assert!(out.join("trace_old.csv").exists(), "it is not removed");
+}
