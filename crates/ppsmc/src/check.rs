@@ -1514,9 +1514,14 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
                     corrected
                 }
             };
+            let t_tot_label = if scn.order() == Order::Second {
+                "thm:second_order (T_tot <= T_out + T_in, the bounds inherited from thm:first_order)"
+            } else {
+                "thm:first_order (T_tot <= T_out + T_in)"
+            };
             push_time(
                 "T_tot",
-                "thm:first_order (T_tot <= T_out + T_in)",
+                t_tot_label,
                 t_out.zip(t_in).map(|(a, b)| a + b),
                 probe.t_res,
                 &format!("first grid time with {w_name} <= {}", num(Some(r_target))),
