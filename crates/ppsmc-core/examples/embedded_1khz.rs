@@ -22,7 +22,9 @@
 //!
 //! The step costs, per call, for the paper's settings (exponential PPF, Gaussian inner
 //! gain, smoothed sign, saturation): one `expf` for rho(t) and rho'(t); in the tube
-//! |s| <= eps one `expf` for G_in, outside it one `powf` for G_out; four divisions
+//! |s| <= eps a degree-4 polynomial for G_in's e^{-s^2/2} while s^2/2 < 1/1024 (always
+//! for eps <= 0.044, as here; one `expf` beyond), outside it one `powf` for G_out; four
+//! divisions
 //! (e1/rho, c/rho, the smoothed sign, the division by g) and about fifteen additions,
 //! multiplications and comparisons (the finiteness checks of the inputs included).
 //! The firmware's own model f(e1, e2) = -2 zeta wn e2 - wn^2 e1 adds four more.

@@ -323,7 +323,7 @@ pub fn run(out: &Path) -> Result<()> {
         .collect();
     plots::first_order_figure(
         &out.join("fig1_first_order"),
-        "Fig. 1: first-order PPF-aware law, x' = u + d, rho = (4 - 0.05) e^{-4t} + 0.05",
+        "Fig. 1: first-order PPF-aware law, x' = u + d, rho = (4 - 0.05) exp(-4 t) + 0.05",
         &fo_series,
         &notes,
     )?;
@@ -399,7 +399,7 @@ pub fn run(out: &Path) -> Result<()> {
         .collect();
     let _ = writeln!(
         report,
-        "No number here is fitted to the paper. Even the non-PPF baseline, whose u(0) = 6.097 matches the paper's matched peak exactly, does not give the paper's column: {}. The paper does not state its integration method, its inner-tube width for the second-order case or how its baseline is saturated, so the defaults of PAPER-NOTES are used and the gap is reported, not closed. The PPF-aware column of the paper is reproduced in shape only by the `xi_clamped` reading (item 4 below), which is not a valid simulation of the plant.\n",
+        "No number here is fitted to the paper. Even the non-PPF baseline, whose u(0) = 6.097 matches the paper's matched peak exactly, does not give the paper's column: {}. The paper does not state its integration method, its inner-tube width for the second-order case or how its baseline is saturated, so the defaults of PAPER-NOTES are used and the gap is reported, not closed. The PPF-aware column of the paper is reproduced in shape only by the `xi_clamped` reading (item 4 above), which is not a valid simulation of the plant.\n",
         diffs.join(", ")
     );
     let _ = writeln!(
@@ -473,7 +473,7 @@ fn check_items(
                     r,
                     g.eps,
                     match escaped {
-                        Some(Some((t, mx))) => format!("In the x0 = 3 run, |xi| left the tube after first entering it (at t = {t:.3} s) and reached {mx:.4} afterwards: the tube is not invariant."),
+                        Some(Some((t_in, t_out, mx))) => format!("In the x0 = 3 run, |xi| entered the tube at t = {t_in:.3} s, first left it at t = {t_out:.3} s and reached {mx:.4} afterwards: the tube is not invariant."),
                         Some(None) => "In the x0 = 3 run, |xi| did not leave the tube after first entering it (the disturbance bound used by the lemma is conservative).".into(),
                         None => String::new(),
                     }
@@ -558,12 +558,13 @@ fn check_items(
 
 /// After the first entry into |xi| <= eps, the first time |xi| left it and the largest
 /// |xi| afterwards; `None` when it never left (or never entered).
-fn tube_escape(trace: &Trace, eps: f64) -> Option<(f64, f64)> {
+/// (first entry into the tube, first exit after it, max |s| after entry), if it left.
+fn tube_escape(trace: &Trace, eps: f64) -> Option<(f64, f64, f64)> {
     let first = trace.s.iter().position(|s| s.abs() <= eps)?;
     let rest = trace.s.get(first..)?;
     let k = rest.iter().position(|s| s.abs() > eps)?;
     let mx = rest.iter().fold(0.0_f64, |m, s| m.max(s.abs()));
-    trace.t.get(first + k).map(|t| (*t, mx))
+    Some((*trace.t.get(first)?, *trace.t.get(first + k)?, mx))
 }
 
 fn gains_text(g: &crate::scenario::GainSpec) -> String {

@@ -2131,8 +2131,9 @@ pub fn print_report(s: &Summary, out: &Path, timing: Option<(u64, f64, usize)>) 
     );
     if let Some((runs, secs, threads)) = timing {
         println!(
-            "  {runs} runs in {secs:.2} s ({:.0} runs/s, {threads} threads)",
-            if secs > 0.0 { runs as f64 / secs } else { 0.0 }
+            "  {runs} runs in {secs:.2} s ({:.0} runs/s, {threads} thread{})",
+            if secs > 0.0 { runs as f64 / secs } else { 0.0 },
+            if threads == 1 { "" } else { "s" }
         );
     }
     let o = &s.overall;

@@ -1040,11 +1040,17 @@ pub fn tuned_text(scn: &Scenario, o: &TuneOptions, res: &TuneOutcome) -> anyhow:
     let mut h = String::new();
     let _ = writeln!(
         h,
-        "# Written by `ppsmc tune {} --objective {}` (ppsmc {}, seed {}).",
+        "# Written by `ppsmc tune {} --objective {}{}{}` (ppsmc {}, seed {}).",
         scn.file.name,
         match o.objective {
             Objective::Iae => "iae",
             Objective::Ju => "ju",
+        },
+        o.u_max.map(|u| format!(" --u-max {u}")).unwrap_or_default(),
+        if o.allow_saturation {
+            " --allow-saturation"
+        } else {
+            ""
         },
         env!("CARGO_PKG_VERSION"),
         o.seed
@@ -1221,9 +1227,14 @@ pub fn run(scenario: &str, o: &TuneOptions, out: Option<&Path>) -> Result<u8, Fa
     }
     if !res.met_limit {
         println!(
-            "\nNo design meets the limit u_max = {}: no candidate kept J_viol = 0 with J_peak <= {} at |u| <= u_max.",
+            "\nNo design meets the limit u_max = {}: no candidate kept J_viol = 0 with J_peak <= {} at |u| <= u_max{}.",
             res.u_max.map(|u| u.to_string()).unwrap_or("none".into()),
-            o.peak_limit
+            o.peak_limit,
+            if o.allow_saturation {
+                ""
+            } else {
+                " with a nominal command that never saturates (--allow-saturation also accepts designs that saturate, checked by the same simulations)"
+            }
         );
         match res.smallest_u_max {
             Some(u) => println!(
@@ -1273,11 +1284,10 @@ pub fn run(scenario: &str, o: &TuneOptions, out: Option<&Path>) -> Result<u8, Fa
     println!("\nconditions of the tuned design (ppsmc check):");
     for c in &rep.conditions {
         println!(
-            "  {} {}: {} (margin {})",
+            "  {} {}: {}",
             if c.holds { "ok  " } else { "FAIL" },
             c.name,
-            c.statement(true),
-            check::num(c.margin)
+            c.statement(true)
         );
     }
     if let Some(c) = rep.condition("u_bound_within_limit", None)
