@@ -1695,7 +1695,7 @@ pub fn render(scn: &Scenario, rep: &CheckReport) -> String {
     for r in &rep.runs {
         let _ = writeln!(
             s,
-            "  {} x0 = {}: {}; J_peak = {}, J_viol = {}, IAE = {}, J_u = {}, peak |u| = {} (asked {}), saturated {:.1} % of steps, reaching time {}",
+            "  {} x0 = {}: {}; J_peak = {}, J_viol = {}, IAE = {}, J_u = {}, peak |u| = {} (asked {}), saturated {} % of steps, reaching time {}",
             r.controller,
             fmt_x0(&r.x0),
             r.stop,
@@ -1705,7 +1705,7 @@ pub fn render(scn: &Scenario, rep: &CheckReport) -> String {
             num(Some(r.j_u)),
             num(Some(r.peak_u)),
             num(Some(r.peak_u_unsat)),
-            100.0 * r.saturated_fraction,
+            num(Some(100.0 * r.saturated_fraction)),
             r.reaching_time
                 .map(|t| format!("{} s", num(Some(t))))
                 .unwrap_or("never".into())
