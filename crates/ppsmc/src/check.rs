@@ -1396,6 +1396,7 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
                     "; d enters s' unscaled"
                 },
             );
+            let run_start = bounds.len();
             let mut push_time = |name: &str,
                                  eq: &str,
                                  bound: Option<f64>,
@@ -1527,6 +1528,26 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
                 &format!("first grid time with {w_name} <= {}", num(Some(r_target))),
                 "",
             );
+            // The inner-tube times are compared with the time from tube entry to
+            // |s| <= target; a target that reaches eps makes that time 0 by construction,
+            // so the comparison says nothing.
+            if r_target >= eps {
+                let why = format!(
+                    "a residual target below eps (target {} >= eps {}: the simulated time is 0 by construction)",
+                    num(Some(r_target)),
+                    num(Some(eps))
+                );
+                for b in bounds
+                    .iter_mut()
+                    .skip(run_start)
+                    .filter(|b| b.name.starts_with("T_in"))
+                {
+                    b.status = BoundStatus::NotApplicable;
+                    b.broken = false;
+                    b.premises_met = false;
+                    b.premises_not_met.push(why.clone());
+                }
+            }
             let mut push_sup =
                 |name: &str, eq: &str, bound: f64, sim: Option<f64>, detail: &str| {
                     let b = fin(bound);

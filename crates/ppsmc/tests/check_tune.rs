@@ -794,3 +794,30 @@ fn json_bounds_carry_status_and_premises() {
         }
     }
 }
+
+/// An inner-tube time whose residual target reaches eps is measured as 0 by
+/// construction, so it is n/a rather than `ok`: the paper's first-order case (target
+/// 0.2 = eps) and the certified design (target 0.0038 > eps 0.0036).
+#[test]
+fn inner_tube_times_with_a_target_at_eps_are_not_applicable() {
+    for name in ["paper-first-order", "paper-second-order-certified"] {
+        let rep = check::evaluate(&scenario::load(name).unwrap()).unwrap();
+        let t_in: Vec<_> = rep
+            .bounds
+            .iter()
+            .filter(|b| b.name.starts_with("T_in"))
+            .collect();
+        assert!(!t_in.is_empty(), "{name}");
+        for b in t_in {
+            assert_eq!(b.status, BoundStatus::NotApplicable, "{name} {}", b.name);
+            assert!(
+                b.premises_not_met
+                    .iter()
+                    .any(|p| p.contains("residual target below eps")),
+                "{name} {}: {:?}",
+                b.name,
+                b.premises_not_met
+            );
+        }
+    }
+}
