@@ -1174,7 +1174,12 @@ where
             .into_iter()
             .filter(|v| *v > x_range.0 && *v < x_range.1)
             .collect();
-        let final_label = rho_end.map(|r| format!("final envelope ±rho(T) = ±{}", fmt_num(r)));
+        // Name only the lines that are drawn (one of them may lie outside the panel).
+        let final_label = rho_end.map(|r| match finals.as_slice() {
+            [v] if *v < 0.0 => format!("final envelope -rho(T) = -{}", fmt_num(r)),
+            [_] => format!("final envelope rho(T) = {}", fmt_num(r)),
+            _ => format!("final envelope ±rho(T) = ±{}", fmt_num(r)),
+        });
         let mut l: Vec<&str> = Vec::new();
         if let (false, Some(f)) = (finals.is_empty(), &final_label) {
             l.push(f);
@@ -1218,7 +1223,12 @@ where
         chart
             .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
             .label(START_LABEL)
-            .legend(|(x, y)| Circle::new((x + 13, y), 6, BLACK.stroke_width(1)));
+            .legend(|(x, y)| {
+                // Filled like the markers drawn (each in its series' colour).
+                EmptyElement::at((x + 13, y))
+                    + Circle::new((0, 0), 6, RGBColor(170, 170, 170).filled())
+                    + Circle::new((0, 0), 6, BLACK.stroke_width(1))
+            });
         draw_legend(&mut chart, pos)?;
     }
     Ok(())
