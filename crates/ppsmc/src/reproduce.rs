@@ -218,7 +218,7 @@ pub fn run(out: &Path) -> Result<()> {
     ];
 
     let mut md = String::from(
-        "# Table I: performance metrics under matched peak control\n\nPaper numbers next to what the equations give. Gain % = (non-PPF - PPF) / non-PPF.\n\n",
+        "# Table I: performance metrics under matched peak control\n\nPaper numbers next to what the equations give. Gain % = (non-PPF - PPF) / non-PPF; the paper gives none for J_peak and J_viol (it reports no violation for its PPF column), and ours there only compares two runs, which may both violate. The paper's peak |u| = 6.097 is the matched peak stated in its text, not a Table I entry.\n\n",
     );
     for r in &readings {
         md.push_str(&table_md(r));
