@@ -203,9 +203,9 @@ pub struct Condition {
     pub name: String,
     /// Whether it holds.
     pub holds: bool,
-    /// Left side (null when not finite).
+    /// Left side (null when not finite: the text's "unbounded").
     pub lhs: Option<f64>,
-    /// Right side (null when not finite).
+    /// Right side (null when not finite: the text's "unbounded").
     pub rhs: Option<f64>,
     /// What the condition is and where its numbers come from.
     pub detail: String,
@@ -434,12 +434,53 @@ pub struct RunSummary {
 pub struct CheckReport {
     /// Scenario name.
     pub scenario: String,
+    /// The scenario's numbers that the conditions use (the header of the text report).
+    pub setup: Setup,
     /// Every condition.
     pub conditions: Vec<Condition>,
     /// Every bound.
     pub bounds: Vec<Bound>,
     /// The simulations behind the bounds.
     pub runs: Vec<RunSummary>,
+}
+
+/// The scenario's numbers behind the conditions.
+#[derive(Debug, Clone, Serialize)]
+pub struct Setup {
+    /// Number of controllers.
+    pub controllers: usize,
+    /// Number of initial conditions.
+    pub initial_conditions: usize,
+    /// The disturbance bound d_max.
+    pub d_max: f64,
+    /// PPF rho0.
+    pub rho0: f64,
+    /// PPF rho_inf.
+    pub rho_inf: f64,
+    /// PPF lambda, 1/s.
+    pub lambda: f64,
+    /// sup(-rho') = lambda (rho0 - rho_inf).
+    pub sup_neg_rho_dot: f64,
+    /// Horizon T, s.
+    pub t_end: f64,
+    /// Step dt, s.
+    pub dt: f64,
+}
+
+impl Setup {
+    fn of(scn: &Scenario) -> Self {
+        Self {
+            controllers: scn.controllers.len(),
+            initial_conditions: scn.initial.len(),
+            d_max: scn.d_max,
+            rho0: scn.ppf.rho0(),
+            rho_inf: scn.ppf.rho_inf(),
+            lambda: scn.ppf.lambda(),
+            sup_neg_rho_dot: scn.ppf.sup_neg_rho_dot(),
+            t_end: scn.sim.t_end,
+            dt: scn.sim.dt,
+        }
+    }
 }
 
 impl CheckReport {
@@ -1619,6 +1660,7 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
     }
     Ok(CheckReport {
         scenario: scn.file.name.clone(),
+        setup: Setup::of(scn),
         conditions,
         bounds,
         runs,
@@ -1626,21 +1668,21 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
 }
 
 /// The report as text.
-pub fn render(scn: &Scenario, rep: &CheckReport) -> String {
+pub fn render(rep: &CheckReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
         "ppsmc check {}: {} controller(s), {} initial condition(s), d_max = {}, PPF (rho0, rho_inf, lambda) = ({}, {}, {}), sup(-rho') = {}, T = {} s, dt = {} s",
         rep.scenario,
-        scn.controllers.len(),
-        scn.initial.len(),
-        scn.d_max,
-        scn.ppf.rho0(),
-        scn.ppf.rho_inf(),
-        scn.ppf.lambda(),
-        num(Some(scn.ppf.sup_neg_rho_dot())),
-        scn.sim.t_end,
-        scn.sim.dt
+        rep.setup.controllers,
+        rep.setup.initial_conditions,
+        rep.setup.d_max,
+        rep.setup.rho0,
+        rep.setup.rho_inf,
+        rep.setup.lambda,
+        num(Some(rep.setup.sup_neg_rho_dot)),
+        rep.setup.t_end,
+        rep.setup.dt
     );
     let _ = writeln!(
         s,
@@ -1807,7 +1849,7 @@ pub fn run(scenario: &str, json: bool) -> Result<u8, Failure> {
         let text = serde_json::to_string_pretty(&rep).context("serialising the report")?;
         println!("{text}");
     } else {
-        print!("{}", render(&scn, &rep));
+        print!("{}", render(&rep));
     }
     Ok(rep.exit_code())
 }

@@ -703,7 +703,7 @@ fn failing_conditions_say_what_is_needed_and_what_was_found() {
     for name in ["paper-first-order", "paper-second-order"] {
         let scn = scenario::load(name).unwrap();
         let rep = check::evaluate(&scn).unwrap();
-        let text = check::render(&scn, &rep);
+        let text = check::render(&rep);
         assert!(rep.failed().next().is_some(), "{name}");
         for c in rep.failed() {
             let sum = c.summary();
@@ -820,4 +820,24 @@ fn inner_tube_times_with_a_target_at_eps_are_not_applicable() {
             );
         }
     }
+}
+
+/// `check --json` carries the scenario's numbers that the text report's header prints.
+#[test]
+fn check_json_has_the_setup_of_the_header() {
+    let out = bin()
+        .args(["check", "paper-second-order", "--json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let s = &v["setup"];
+    assert_eq!(s["controllers"], 2);
+    assert_eq!(s["initial_conditions"], 1);
+    assert_eq!(s["d_max"], 0.25);
+    assert_eq!(s["rho0"], 2.5);
+    assert_eq!(s["rho_inf"], 0.35);
+    assert_eq!(s["lambda"], 1.4);
+    assert!((s["sup_neg_rho_dot"].as_f64().unwrap() - 1.4 * (2.5 - 0.35)).abs() < 1e-12);
+    assert_eq!(s["t_end"], 10.0);
+    assert_eq!(s["dt"], 0.001);
 }
