@@ -1000,27 +1000,7 @@ impl Sweep {
         }
         if !p.scn.feasible(&x0) {
             // Outside the envelope at t = 0: reported, not simulated (module docs).
-            return Ok(Record {
-                index: i,
-                grid: g,
-                mc: r,
-                seed,
-                dist,
-                x0,
-                j_u: f64::NAN,
-                j_peak: f64::NAN,
-                j_viol: f64::NAN,
-                iae: f64::NAN,
-                ise: f64::NAN,
-                peak_u: f64::NAN,
-                reaching_time: None,
-                chattering: f64::NAN,
-                saturated_fraction: f64::NAN,
-                violations: None,
-                first_violation: None,
-                stop: StopCode::InfeasibleInitial,
-                stop_t: None,
-            });
+            return Ok(Record::infeasible(i, g, r, seed, dist, x0));
         }
         let law = p
             .scn
@@ -1324,6 +1304,38 @@ struct Record {
 }
 
 impl Record {
+    /// A run that starts outside the envelope: its parameters, no metrics (they are
+    /// written as empty cells), stop `infeasible_initial`.
+    fn infeasible(
+        index: u64,
+        grid: u64,
+        mc: u64,
+        seed: Option<u64>,
+        dist: DistDraw,
+        x0: State,
+    ) -> Self {
+        Self {
+            index,
+            grid,
+            mc,
+            seed,
+            dist,
+            x0,
+            j_u: f64::NAN,
+            j_peak: f64::NAN,
+            j_viol: f64::NAN,
+            iae: f64::NAN,
+            ise: f64::NAN,
+            peak_u: f64::NAN,
+            reaching_time: None,
+            chattering: f64::NAN,
+            saturated_fraction: f64::NAN,
+            violations: None,
+            first_violation: None,
+            stop: StopCode::InfeasibleInitial,
+            stop_t: None,
+        }
+    }
     fn held(&self) -> bool {
         self.stop == StopCode::Horizon && self.j_viol == 0.0
     }
@@ -2477,27 +2489,7 @@ mod tests {
             shard: [0, 1],
             runs_in_shard: 2,
         };
-        let rec = Record {
-            index: 1,
-            grid: 1,
-            mc: 0,
-            seed: None,
-            dist: DistDraw::None,
-            x0: [5.0, 0.0],
-            j_u: f64::NAN,
-            j_peak: f64::NAN,
-            j_viol: f64::NAN,
-            iae: f64::NAN,
-            ise: f64::NAN,
-            peak_u: f64::NAN,
-            reaching_time: None,
-            chattering: f64::NAN,
-            saturated_fraction: f64::NAN,
-            violations: None,
-            first_violation: None,
-            stop: StopCode::InfeasibleInitial,
-            stop_t: None,
-        };
+        let rec = Record::infeasible(1, 1, 0, None, DistDraw::None, [5.0, 0.0]);
         let line = row(&m, &rec);
         assert_eq!(line, "1,1,0,2.0,,5.0,0.0,,,,,,,,,,,,infeasible_initial,");
         let back = parse_row(&m, &line).map(|r| (r.stop, r.x0, r.violations));

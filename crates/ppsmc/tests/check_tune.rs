@@ -595,12 +595,7 @@ fn bound_with_unmet_premises_is_not_applicable_and_does_not_fail() {
     let (code, out) = check_file(&text, true);
     assert_eq!(code, Some(0));
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let b = v["bounds"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|b| b["name"] == "T_in_gauss")
-        .unwrap();
+    let b = json_bound(&v, "T_in_gauss");
     assert_eq!(b["status"], "not_applicable");
     assert_eq!(b["broken"], false);
     assert_eq!(b["exceeded"], true);
@@ -663,12 +658,7 @@ fn bound_with_met_premises_that_the_simulation_exceeds_is_broken() {
     let (code, out) = check_file(text, true);
     assert_eq!(code, Some(1));
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let b = v["bounds"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|b| b["name"] == "T_in_gauss")
-        .unwrap();
+    let b = json_bound(&v, "T_in_gauss");
     assert_eq!(b["status"], "broken");
     assert_eq!(b["broken"], true);
 }
@@ -840,4 +830,14 @@ fn check_json_has_the_setup_of_the_header() {
     assert!((s["sup_neg_rho_dot"].as_f64().unwrap() - 1.4 * (2.5 - 0.35)).abs() < 1e-12);
     assert_eq!(s["t_end"], 10.0);
     assert_eq!(s["dt"], 0.001);
+}
+
+/// The first bound named `name` in `check --json` output.
+fn json_bound<'a>(v: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    v["bounds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["name"] == name)
+        .unwrap_or_else(|| panic!("no bound {name}"))
 }

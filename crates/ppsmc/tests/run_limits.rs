@@ -130,14 +130,22 @@ fn empty_name_writes_into_its_own_folder() {
     assert!(!dir.path().join("results/metrics.json").exists());
 }
 
+/// A shipped scenario file's text, by its path under `scenarios/`.
+fn shipped(path: &str) -> String {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/");
+    std::fs::read_to_string(format!("{root}{path}")).unwrap()
+}
+
+/// `text` with its line that starts with `prefix` replaced by `line`.
+fn with_line(text: &str, prefix: &str, line: &str) -> String {
+    let old = text.lines().find(|l| l.starts_with(prefix)).unwrap();
+    text.replace(old, line)
+}
+
 /// A pendulum expression plant (scenarios/examples) with one more `[plant.params]` entry.
 fn pendulum_with_param(name: &str) -> String {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/examples/pendulum.toml"
-    ))
-    .unwrap();
-    text.replace("grav = 9.81", &format!("grav = 9.81\n{name} = 1.0"))
+    shipped("examples/pendulum.toml")
+        .replace("grav = 9.81", &format!("grav = 9.81\n{name} = 1.0"))
         .replace("t_end = 10.0", "t_end = 0.05")
 }
 
@@ -156,13 +164,8 @@ fn parameter_names_that_shadow_variables_or_functions_are_refused() {
 #[test]
 fn a_non_finite_input_gain_is_named_as_such() {
     let dir = tempfile::tempdir().unwrap();
-    let text = pendulum_with_param("gain_2");
-    let g_line = text
-        .lines()
-        .find(|l| l.starts_with("g = "))
-        .unwrap()
-        .to_string();
-    let (code, err) = run(dir.path(), &text.replace(&g_line, "g = \"sqrt(-1)\""));
+    let text = with_line(&pendulum_with_param("gain_2"), "g = ", "g = \"sqrt(-1)\"");
+    let (code, err) = run(dir.path(), &text);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("g is not finite (NaN)"), "{err}");
 }
@@ -170,11 +173,7 @@ fn a_non_finite_input_gain_is_named_as_such() {
 #[test]
 fn c_on_the_first_order_law_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/paper-first-order.toml"
-    ))
-    .unwrap();
+    let text = shipped("paper-first-order.toml");
     let at = text.find("law = \"first_order_ppf\"").unwrap();
     let text = format!("{}c = 1.0\n{}", &text[..at], &text[at..]);
     let (code, err) = run(dir.path(), &text);
@@ -218,13 +217,12 @@ fn an_out_path_that_is_a_file_is_a_usage_error() {
 #[test]
 fn an_unknown_function_is_named() {
     let dir = tempfile::tempdir().unwrap();
-    let text = pendulum_with_param("gain_2");
-    let f_line = text
-        .lines()
-        .find(|l| l.starts_with("f = "))
-        .unwrap()
-        .to_string();
-    let (code, err) = run(dir.path(), &text.replace(&f_line, "f = \"foo(e1) + e2\""));
+    let text = with_line(
+        &pendulum_with_param("gain_2"),
+        "f = ",
+        "f = \"foo(e1) + e2\"",
+    );
+    let (code, err) = run(dir.path(), &text);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("unknown function `foo`"), "{err}");
 }

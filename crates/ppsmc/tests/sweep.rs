@@ -51,12 +51,7 @@ fn sweep(s: &Setup, out: &str, extra: &[&str]) -> PathBuf {
         .args(extra)
         .output()
         .expect("runs");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    succeeded(&o);
     // No progress bar on a pipe.
     assert!(
         o.stderr.is_empty(),
@@ -68,6 +63,16 @@ fn sweep(s: &Setup, out: &str, extra: &[&str]) -> PathBuf {
 
 fn read(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Asserts that a command exited 0, showing its stderr otherwise.
+fn succeeded(o: &Output) {
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 fn fail(args: &[&std::ffi::OsStr]) -> Output {
@@ -129,12 +134,7 @@ fn runs_csv_is_byte_identical_for_any_threads_and_shards_and_merge_equals_the_si
         .arg(&merged)
         .output()
         .expect("runs");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    succeeded(&o);
     for f in ["runs.csv", "summary.json", "sweep.json", "trace_3.csv"] {
         assert_eq!(
             read(&merged.join(f)),
@@ -467,12 +467,7 @@ fn a_sweep_starts_from_the_first_initial_condition_and_reports_an_infeasible_one
          [monte_carlo]\nruns = 2\ninitial = { x = [-0.25, 0.25] }\n",
     );
     let (o, out) = run_sweep(&s, "fomc", &[]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    succeeded(&o);
     let (h, r) = rows(&out.join("runs.csv"));
     for row in &r {
         assert!(row[col(&h, "e1_0")].parse::<f64>().expect("e1_0").abs() <= 0.25);
@@ -548,12 +543,7 @@ fn merge_refuses_an_out_folder_that_is_one_of_the_shards() {
     assert_eq!(o.status.code(), Some(2));
     // A fresh folder is fine.
     let o = merge(&[a.as_path(), b.as_path()], &s.dir.path().join("fresh"));
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    succeeded(&o);
 }
 
 #[test]
