@@ -94,7 +94,7 @@ mod firmware {
 
     /// The controller task: the law, the known plant model and the tick counter.
     pub struct Task {
-        law: SecondOrderPpf<f32, ExpPpf<f32>>,
+        law: PpfAsWritten<f32, ExpPpf<f32>>,
         model: Oscillator<f32>,
         state: LawState<f32>,
         tick: u32,
@@ -125,7 +125,7 @@ mod firmware {
                 .with_sign(SignFn::Smooth { delta: 0.01 })
                 .with_u_max(Some(6.097));
             Ok(Self {
-                law: SecondOrderPpf::new(ppf, 0.8, lc)?,
+                law: PpfAsWritten::new(ppf, 0.8, lc)?,
                 model: Oscillator::new(2.0, 0.15)?,
                 state: LawState::default(),
                 tick: 0,

@@ -6,6 +6,11 @@ use crate::error::{ConfigError, Constraint, Param, err, non_negative, positive};
 
 /// The inner-tube law G_in, used where |z| <= eps.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)
+)]
 pub enum InnerLaw<T> {
     /// G_in(z) = a |z|^gamma + b |z|^alpha (`eq: Ghyb`), a, b >= 0, a + b > 0, alpha > 1.
     MixedPower {
@@ -25,6 +30,11 @@ pub enum InnerLaw<T> {
 
 /// Parameters of the hybrid gain (`eq: Ghyb`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct HybridGainConfig<T> {
     /// Constant outer gain k0 > 0.
     pub k0: T,

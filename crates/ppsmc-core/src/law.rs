@@ -330,13 +330,13 @@ fn slope<T: Real>(c: T) -> Result<T, ConfigError> {
 /// defined when |e1| >= rho: the surface is linear time-varying, not a barrier, and the
 /// envelope can be left (PAPER-NOTES item 3); the violation is then measurable.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SecondOrderPpf<T, P> {
+pub struct PpfAsWritten<T, P> {
     ppf: P,
     c: T,
     core: LawCore<T>,
 }
 
-impl<T: Real, P: PerformanceFunction<T>> SecondOrderPpf<T, P> {
+impl<T: Real, P: PerformanceFunction<T>> PpfAsWritten<T, P> {
     /// Validates c > 0 and the shared parameters.
     pub fn new(ppf: P, c: T, law: LawConfig<T>) -> Result<Self, ConfigError> {
         Ok(Self {
@@ -359,7 +359,7 @@ impl<T: Real, P: PerformanceFunction<T>> SecondOrderPpf<T, P> {
     }
 }
 
-impl<T: Real, P: PerformanceFunction<T>> Controller<T> for SecondOrderPpf<T, P> {
+impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfAsWritten<T, P> {
     #[inline(always)]
     fn step(
         &self,
@@ -383,13 +383,13 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for SecondOrderPpf<T, P> 
 /// for the oscillator u = wn^2 e1 + (2 zeta wn - c) e2 - G sgn(s); s' = -G sgn(s) + d.
 /// It has no envelope; the reported rho is that of the PPF it is compared against.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Baseline<T, P> {
+pub struct NonPpf<T, P> {
     ppf: P,
     c: T,
     core: LawCore<T>,
 }
 
-impl<T: Real, P: PerformanceFunction<T>> Baseline<T, P> {
+impl<T: Real, P: PerformanceFunction<T>> NonPpf<T, P> {
     /// Validates c > 0 and the shared parameters. `ppf` is used only for diagnostics
     /// (rho and xi in the output).
     pub fn new(ppf: P, c: T, law: LawConfig<T>) -> Result<Self, ConfigError> {
@@ -409,7 +409,7 @@ impl<T: Real, P: PerformanceFunction<T>> Baseline<T, P> {
     }
 }
 
-impl<T: Real, P: PerformanceFunction<T>> Controller<T> for Baseline<T, P> {
+impl<T: Real, P: PerformanceFunction<T>> Controller<T> for NonPpf<T, P> {
     #[inline(always)]
     fn step(
         &self,
@@ -441,13 +441,13 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for Baseline<T, P> {
 /// (sup|s| + sup(-rho')) / c, which certifies |e1| < rho (PAPER-NOTES). The law needs xi,
 /// so a state on or outside the envelope is a [`StepError::OutsideEnvelope`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BarrierPpf<T, P> {
+pub struct PpfBarrier<T, P> {
     ppf: P,
     c: T,
     core: LawCore<T>,
 }
 
-impl<T: Real, P: PerformanceFunction<T>> BarrierPpf<T, P> {
+impl<T: Real, P: PerformanceFunction<T>> PpfBarrier<T, P> {
     /// Validates c > 0 and the shared parameters.
     pub fn new(ppf: P, c: T, law: LawConfig<T>) -> Result<Self, ConfigError> {
         Ok(Self {
@@ -470,7 +470,7 @@ impl<T: Real, P: PerformanceFunction<T>> BarrierPpf<T, P> {
     }
 }
 
-impl<T: Real, P: PerformanceFunction<T>> Controller<T> for BarrierPpf<T, P> {
+impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfBarrier<T, P> {
     #[inline(always)]
     fn step(
         &self,
@@ -492,15 +492,20 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for BarrierPpf<T, P> {
 
 /// Which law a [`Law`] holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum LawKind {
     /// [`FirstOrderPpf`].
     FirstOrderPpf,
-    /// [`SecondOrderPpf`] (as written).
-    SecondOrderPpf,
-    /// [`Baseline`] (non-PPF).
-    Baseline,
-    /// [`BarrierPpf`].
-    BarrierPpf,
+    /// [`PpfAsWritten`] (as written); `ppf_as_written` in scenario files.
+    PpfAsWritten,
+    /// [`NonPpf`] (non-PPF).
+    NonPpf,
+    /// [`PpfBarrier`].
+    PpfBarrier,
 }
 
 impl LawKind {
@@ -508,9 +513,9 @@ impl LawKind {
     pub const fn name(self) -> &'static str {
         match self {
             LawKind::FirstOrderPpf => "first_order_ppf",
-            LawKind::SecondOrderPpf => "ppf_as_written",
-            LawKind::Baseline => "non_ppf",
-            LawKind::BarrierPpf => "ppf_barrier",
+            LawKind::PpfAsWritten => "ppf_as_written",
+            LawKind::NonPpf => "non_ppf",
+            LawKind::PpfBarrier => "ppf_barrier",
         }
     }
     /// Whether the law needs a second-order plant.
@@ -524,12 +529,12 @@ impl LawKind {
 pub enum Law<T, P> {
     /// [`FirstOrderPpf`].
     FirstOrderPpf(FirstOrderPpf<T, P>),
-    /// [`SecondOrderPpf`].
-    SecondOrderPpf(SecondOrderPpf<T, P>),
-    /// [`Baseline`].
-    Baseline(Baseline<T, P>),
-    /// [`BarrierPpf`].
-    BarrierPpf(BarrierPpf<T, P>),
+    /// [`PpfAsWritten`].
+    PpfAsWritten(PpfAsWritten<T, P>),
+    /// [`NonPpf`].
+    NonPpf(NonPpf<T, P>),
+    /// [`PpfBarrier`].
+    PpfBarrier(PpfBarrier<T, P>),
 }
 
 impl<T: Real, P: PerformanceFunction<T>> Law<T, P> {
@@ -537,27 +542,27 @@ impl<T: Real, P: PerformanceFunction<T>> Law<T, P> {
     pub fn new(kind: LawKind, ppf: P, c: T, law: LawConfig<T>) -> Result<Self, ConfigError> {
         Ok(match kind {
             LawKind::FirstOrderPpf => Law::FirstOrderPpf(FirstOrderPpf::new(ppf, law)?),
-            LawKind::SecondOrderPpf => Law::SecondOrderPpf(SecondOrderPpf::new(ppf, c, law)?),
-            LawKind::Baseline => Law::Baseline(Baseline::new(ppf, c, law)?),
-            LawKind::BarrierPpf => Law::BarrierPpf(BarrierPpf::new(ppf, c, law)?),
+            LawKind::PpfAsWritten => Law::PpfAsWritten(PpfAsWritten::new(ppf, c, law)?),
+            LawKind::NonPpf => Law::NonPpf(NonPpf::new(ppf, c, law)?),
+            LawKind::PpfBarrier => Law::PpfBarrier(PpfBarrier::new(ppf, c, law)?),
         })
     }
     /// Which law this is.
     pub fn kind(&self) -> LawKind {
         match self {
             Law::FirstOrderPpf(_) => LawKind::FirstOrderPpf,
-            Law::SecondOrderPpf(_) => LawKind::SecondOrderPpf,
-            Law::Baseline(_) => LawKind::Baseline,
-            Law::BarrierPpf(_) => LawKind::BarrierPpf,
+            Law::PpfAsWritten(_) => LawKind::PpfAsWritten,
+            Law::NonPpf(_) => LawKind::NonPpf,
+            Law::PpfBarrier(_) => LawKind::PpfBarrier,
         }
     }
     /// The shared parameters.
     pub fn core(&self) -> &LawCore<T> {
         match self {
             Law::FirstOrderPpf(l) => l.core(),
-            Law::SecondOrderPpf(l) => l.core(),
-            Law::Baseline(l) => l.core(),
-            Law::BarrierPpf(l) => l.core(),
+            Law::PpfAsWritten(l) => l.core(),
+            Law::NonPpf(l) => l.core(),
+            Law::PpfBarrier(l) => l.core(),
         }
     }
 }
@@ -571,9 +576,9 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for Law<T, P> {
     ) -> Result<ControlOutput<T>, StepError> {
         match self {
             Law::FirstOrderPpf(l) => l.step(state, m),
-            Law::SecondOrderPpf(l) => l.step(state, m),
-            Law::Baseline(l) => l.step(state, m),
-            Law::BarrierPpf(l) => l.step(state, m),
+            Law::PpfAsWritten(l) => l.step(state, m),
+            Law::NonPpf(l) => l.step(state, m),
+            Law::PpfBarrier(l) => l.step(state, m),
         }
     }
 }

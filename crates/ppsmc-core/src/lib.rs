@@ -20,7 +20,7 @@
 //!     k0: 0.8, k1: 1.6, gamma: 0.7, eps0: 0.3, eps: 0.01,
 //!     inner: InnerLaw::Gaussian { lambda: 0.9 },
 //! };
-//! let law = Baseline::new(ppf, 0.8, LawConfig::new(gain).with_sign(SignFn::Smooth { delta: 0.01 }))?;
+//! let law = NonPpf::new(ppf, 0.8, LawConfig::new(gain).with_sign(SignFn::Smooth { delta: 0.01 }))?;
 //! let osc = Oscillator::new(2.0, 0.15)?;
 //! let m = Measurement::second_order(0.0, 2.0, -0.3).with_model(osc.f(2.0, -0.3), 1.0);
 //! let out = law.step(&mut LawState::default(), &m).unwrap();
@@ -60,8 +60,8 @@ pub mod prelude {
     pub use crate::error::{ConfigError, Constraint, Param, StepError};
     pub use crate::gain::{GainEval, HybridGain, HybridGainConfig, InnerLaw, Region};
     pub use crate::law::{
-        BarrierPpf, Baseline, ControlOutput, Controller, FirstOrderPpf, Law, LawConfig, LawCore,
-        LawKind, LawState, Measurement, Oscillator, SecondOrderPpf,
+        ControlOutput, Controller, FirstOrderPpf, Law, LawConfig, LawCore, LawKind, LawState,
+        Measurement, NonPpf, Oscillator, PpfAsWritten, PpfBarrier,
     };
     pub use crate::ppf::{ExpPpf, ExpPpfConfig, PerformanceFunction, PpfMemo};
     pub use crate::sign::SignFn;

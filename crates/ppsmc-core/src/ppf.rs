@@ -75,6 +75,11 @@ impl<T: Real> ExpPpf<T> {
 /// Parameters of the exponential performance function (`eq:rho`):
 /// rho(t) = (rho0 - rho_inf) e^{-lambda t} + rho_inf.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct ExpPpfConfig<T> {
     /// rho(0) > rho_inf (unit of the error).
     pub rho0: T,

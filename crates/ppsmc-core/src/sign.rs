@@ -5,6 +5,11 @@ use crate::error::{ConfigError, Param, positive};
 
 /// A (possibly smoothed) sign function.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)
+)]
 pub enum SignFn<T> {
     /// sgn(s) in {-1, 0, 1}.
     #[default]

@@ -232,16 +232,16 @@ both!(first_order_xi_dot, first_order_identity);
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum So {
     AsWritten,
-    Baseline,
+    NonPpf,
     Barrier,
 }
 
 impl So {
     fn kind(self) -> LawKind {
         match self {
-            So::AsWritten => LawKind::SecondOrderPpf,
-            So::Baseline => LawKind::Baseline,
-            So::Barrier => LawKind::BarrierPpf,
+            So::AsWritten => LawKind::PpfAsWritten,
+            So::NonPpf => LawKind::NonPpf,
+            So::Barrier => LawKind::PpfBarrier,
         }
     }
     /// The law's surface in f64: as written s = e2 + c e1 / rho(t); baseline
@@ -249,7 +249,7 @@ impl So {
     fn surface(self, ppf: &ExpPpf<f64>, c: f64, t: f64, e1: f64, e2: f64) -> f64 {
         match self {
             So::AsWritten => e2 + c * e1 / ppf.rho(t),
-            So::Baseline => e2 + c * e1,
+            So::NonPpf => e2 + c * e1,
             So::Barrier => e2 + c * xi_from_x(e1, ppf.rho(t)).unwrap(),
         }
     }
@@ -263,7 +263,7 @@ impl So {
         let inner = e2.abs() + (ppf.rho_dot(t) * e1 / rho).abs();
         match self {
             So::AsWritten => c / rho * inner,
-            So::Baseline => c * e2.abs(),
+            So::NonPpf => c * e2.abs(),
             So::Barrier => c * chi(xi_from_x(e1, rho).unwrap(), rho) * inner,
         }
     }
@@ -302,7 +302,7 @@ fn second_order_identity<T: Real>() {
             delta: T::lit(0.01),
         },
     ];
-    for so in [So::AsWritten, So::Baseline, So::Barrier] {
+    for so in [So::AsWritten, So::NonPpf, So::Barrier] {
         for sign in signs {
             let cfg = LawConfig::new(second_order_gain()).with_sign(sign);
             let law = Law::new(so.kind(), ppf_t, T::lit(0.8), cfg).unwrap();
@@ -443,7 +443,7 @@ fn perturbed_command_is_detected() {
 
     let (_, ppf) = ppf_pair::<f64>(2.5, 0.35, 1.4);
     let osc = Oscillator::new(2.0, 0.15).unwrap();
-    for so in [So::AsWritten, So::Baseline, So::Barrier] {
+    for so in [So::AsWritten, So::NonPpf, So::Barrier] {
         let law = Law::new(so.kind(), ppf, 0.8, LawConfig::new(second_order_gain())).unwrap();
         let m = Measurement::second_order(0.0, 2.0, -0.3).with_model(osc.f(2.0, -0.3), 1.0);
         let out = law.step(&mut LawState::default(), &m).unwrap();

@@ -74,7 +74,7 @@ fn u_tol<T: Real>(u: f64) -> f64 {
 /// G(1.3) = 1.977958954951684, u = wn^2 e1 + (2 zeta wn - c) e2 - G s/(|s| + 0.01)
 /// = 6.0971399683685579 (mpmath); 6.097 to 3 decimals, the paper's u_max.
 fn baseline_u0<T: Real>() {
-    let law = Baseline::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
+    let law = NonPpf::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
     let out = step(&law, &paper_ic(2.0, -0.3));
     let u = out.u.to_f64_exact();
     assert!((u - 6.097).abs() < 5e-4, "u(0) = {u}");
@@ -106,7 +106,7 @@ both!(baseline_u0_is_6_097, baseline_u0);
 /// u = wn^2 rho Psi + (2 zeta wn - c/rho) e2 + c rho'/rho Psi - G(s) sgn(s)
 /// = 5.5571316718821620 (mpmath).
 fn as_written_u0<T: Real>() {
-    let law = SecondOrderPpf::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
+    let law = PpfAsWritten::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
     let out = step(&law, &paper_ic(2.0, -0.3));
     assert_close(out.s.to_f64_exact(), 0.34, 8.0 * eps_of::<T>(), "s(0)");
     assert_close(
@@ -123,7 +123,7 @@ both!(as_written_u0_hand_value, as_written_u0);
 /// = 0.42495504194945858, u = wn^2 e1 + 2 zeta wn e2 - c chi (e2 - rho' Psi) - G sgn(s)
 /// = 4.8030522361184439 (mpmath).
 fn barrier_u0<T: Real>() {
-    let law = BarrierPpf::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
+    let law = PpfBarrier::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
     let out = step(&law, &paper_ic(2.0, -0.3));
     let xi = out.xi.unwrap().to_f64_exact();
     assert_close(xi, 0.906_193_802_436_823_2, 4.0 * eps_of::<T>(), "xi(0)");
@@ -168,8 +168,8 @@ both!(first_order_divides_by_g, first_order_model);
 /// kept; the surface and gain diagnostics are unchanged by the clamp.
 fn saturation<T: Real>() {
     let lim = T::lit(6.097);
-    let free = Baseline::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
-    let sat = Baseline::new(ppf(), T::lit(0.8), paper_cfg().with_u_max(Some(lim))).unwrap();
+    let free = NonPpf::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
+    let sat = NonPpf::new(ppf(), T::lit(0.8), paper_cfg().with_u_max(Some(lim))).unwrap();
     for (e1, e2, sign) in [(2.0, -0.3, 1.0), (-2.0, 0.3, -1.0)] {
         let m = paper_ic(e1, e2);
         let a = step(&free, &m);
@@ -188,7 +188,7 @@ fn saturation<T: Real>() {
     // A limit above |u| leaves the command alone, as does a limit equal to |u| (the
     // clamp is strict).
     for lim in [T::lit(6.1), step(&free, &paper_ic(2.0, -0.3)).u] {
-        let law = Baseline::new(ppf(), T::lit(0.8), paper_cfg().with_u_max(Some(lim))).unwrap();
+        let law = NonPpf::new(ppf(), T::lit(0.8), paper_cfg().with_u_max(Some(lim))).unwrap();
         let out = step(&law, &paper_ic(2.0, -0.3));
         assert!(!out.saturated);
         assert_eq!(out.u, out.u_unsat);
@@ -198,7 +198,7 @@ fn saturation<T: Real>() {
     let law = FirstOrderPpf::new(ppf_first(), first_cfg().with_u_max(Some(T::one()))).unwrap();
     let out = step(&law, &Measurement::first_order(T::zero(), T::lit(3.0)));
     assert!(out.saturated && out.u == -T::one() && out.u_unsat < T::lit(-16.0));
-    for kind in [LawKind::SecondOrderPpf, LawKind::BarrierPpf] {
+    for kind in [LawKind::PpfAsWritten, LawKind::PpfBarrier] {
         let law = Law::new(
             kind,
             ppf(),
@@ -237,7 +237,7 @@ fn outside_envelope<T: Real>() {
             other => panic!("x = {x}: {other:?}"),
         }
     }
-    let barrier = BarrierPpf::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
+    let barrier = PpfBarrier::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
     let e = barrier
         .step(&mut LawState::default(), &paper_ic(2.5, 0.0))
         .unwrap_err();
@@ -248,12 +248,12 @@ fn outside_envelope<T: Real>() {
             rho: 2.5
         }
     );
-    for kind in [LawKind::SecondOrderPpf, LawKind::Baseline] {
+    for kind in [LawKind::PpfAsWritten, LawKind::NonPpf] {
         let law = Law::new(kind, ppf(), T::lit(0.8), paper_cfg()).unwrap();
         let out = step(&law, &paper_ic(7.5, 0.0));
         assert!(out.u.is_finite() && out.xi.is_none(), "{kind:?}: {out:?}");
         // As written: s = e2 + c e1/rho = 0.8 * 3 = 2.4; baseline: s = 0.8 * 7.5 = 6.
-        let s = if kind == LawKind::Baseline { 6.0 } else { 2.4 };
+        let s = if kind == LawKind::NonPpf { 6.0 } else { 2.4 };
         assert_close(
             out.s.to_f64_exact(),
             s,
@@ -267,14 +267,14 @@ both!(outside_envelope_behaviour, outside_envelope);
 /// A command that overflows is `NonFiniteOutput`, never an infinite u.
 fn non_finite_output<T: Real>() {
     let big = T::max_value() / T::lit(4.0);
-    let law = Baseline::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
+    let law = NonPpf::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
     let m =
         Measurement::second_order(T::zero(), T::zero(), big).with_model(T::zero(), T::lit(1e-9));
     assert_eq!(
         law.step(&mut LawState::default(), &m),
         Err(StepError::NonFiniteOutput)
     );
-    let law = BarrierPpf::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
+    let law = PpfBarrier::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
     let e1 = T::lit(2.5) - T::lit(2.5) * T::epsilon();
     let m = Measurement::second_order(T::zero(), e1, big);
     assert_eq!(
@@ -291,15 +291,15 @@ fn dispatch<T: Real>() {
     let m = paper_ic::<T>(1.2, 0.4);
     let direct = [
         step(&FirstOrderPpf::new(ppf(), cfg).unwrap(), &m),
-        step(&SecondOrderPpf::new(ppf(), c, cfg).unwrap(), &m),
-        step(&Baseline::new(ppf(), c, cfg).unwrap(), &m),
-        step(&BarrierPpf::new(ppf(), c, cfg).unwrap(), &m),
+        step(&PpfAsWritten::new(ppf(), c, cfg).unwrap(), &m),
+        step(&NonPpf::new(ppf(), c, cfg).unwrap(), &m),
+        step(&PpfBarrier::new(ppf(), c, cfg).unwrap(), &m),
     ];
     let kinds = [
         (LawKind::FirstOrderPpf, "first_order_ppf", false),
-        (LawKind::SecondOrderPpf, "ppf_as_written", true),
-        (LawKind::Baseline, "non_ppf", true),
-        (LawKind::BarrierPpf, "ppf_barrier", true),
+        (LawKind::PpfAsWritten, "ppf_as_written", true),
+        (LawKind::NonPpf, "non_ppf", true),
+        (LawKind::PpfBarrier, "ppf_barrier", true),
     ];
     for ((kind, name, second), want) in kinds.into_iter().zip(direct) {
         let law = Law::new(kind, ppf(), c, cfg).unwrap();
@@ -311,11 +311,11 @@ fn dispatch<T: Real>() {
         assert_eq!(law.core().sign(), cfg.sign);
         assert_eq!(law.core().u_max(), None);
     }
-    let l = BarrierPpf::new(ppf(), c, cfg).unwrap();
+    let l = PpfBarrier::new(ppf(), c, cfg).unwrap();
     assert_eq!((l.c(), l.ppf().rho0()), (c, T::lit(2.5)));
-    let l = SecondOrderPpf::new(ppf(), c, cfg).unwrap();
+    let l = PpfAsWritten::new(ppf(), c, cfg).unwrap();
     assert_eq!((l.c(), l.ppf().lambda()), (c, T::lit(1.4)));
-    assert_eq!(Baseline::new(ppf(), c, cfg).unwrap().c(), c);
+    assert_eq!(NonPpf::new(ppf(), c, cfg).unwrap().c(), c);
     assert_eq!(
         FirstOrderPpf::new(ppf(), cfg).unwrap().ppf().rho_inf(),
         T::lit(0.35)
@@ -325,7 +325,7 @@ both!(law_dispatch, dispatch);
 
 /// `LawState` counts steps and records the first time |s| <= eps (and only the first).
 fn law_state<T: Real>() {
-    let law = Baseline::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
+    let law = NonPpf::new(ppf(), T::lit(0.8), paper_cfg()).unwrap();
     let mut st = LawState::default();
     assert_eq!((st.steps, st.tube_entry), (0, None));
     // Outer (s = 1.3), then inner (s = 0.005), then outer, then inner again.

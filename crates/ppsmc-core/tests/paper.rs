@@ -89,7 +89,7 @@ fn as_written_surface_leaves_envelope() {
     let ppf = exp_ppf::<f64>(2.5, 0.35, 1.4);
     let osc = Oscillator::new(2.0, 0.15).unwrap();
     let c = 0.8;
-    let law = SecondOrderPpf::new(
+    let law = PpfAsWritten::new(
         ppf,
         c,
         LawConfig::new(HybridGainConfig {
@@ -204,7 +204,7 @@ fn f32_paper_numbers_through_prelude() {
         eps: 0.01,
         inner: InnerLaw::Gaussian { lambda: 0.9 },
     };
-    let law = Baseline::new(
+    let law = NonPpf::new(
         ppf,
         0.8,
         LawConfig::new(gain).with_sign(SignFn::Smooth { delta: 0.01 }),

@@ -117,7 +117,7 @@ fn irregular_or_backward_times_are_exact() {
 /// as the same law stepped with a fresh state (no memo) every time, to 1e-12.
 #[test]
 fn law_with_memo_matches_law_without() {
-    let law = ppsmc_core::paper::law::<f64>(LawKind::SecondOrderPpf).unwrap();
+    let law = ppsmc_core::paper::law::<f64>(LawKind::PpfAsWritten).unwrap();
     let osc = ppsmc_core::paper::oscillator::<f64>().unwrap();
     let mut st = LawState::default();
     let (mut e1, mut e2) = (2.0, -0.3);

@@ -139,16 +139,12 @@ fn ppf<T: Real>() -> ExpPpf<T> {
 }
 /// c through every law that takes one, also via `Law::new`; all must agree.
 fn set_c<T: Real>(v: T) -> Result<(), ConfigError> {
-    let a = SecondOrderPpf::new(ppf(), v, law_cfg()).map(drop);
-    let b = Baseline::new(ppf(), v, law_cfg()).map(drop);
-    let c = BarrierPpf::new(ppf(), v, law_cfg()).map(drop);
+    let a = PpfAsWritten::new(ppf(), v, law_cfg()).map(drop);
+    let b = NonPpf::new(ppf(), v, law_cfg()).map(drop);
+    let c = PpfBarrier::new(ppf(), v, law_cfg()).map(drop);
     assert_eq!(a, b);
     assert_eq!(a, c);
-    for kind in [
-        LawKind::SecondOrderPpf,
-        LawKind::Baseline,
-        LawKind::BarrierPpf,
-    ] {
+    for kind in [LawKind::PpfAsWritten, LawKind::NonPpf, LawKind::PpfBarrier] {
         assert_eq!(Law::new(kind, ppf(), v, law_cfg()).map(drop), a, "{kind:?}");
     }
     // The first-order law ignores c.
@@ -419,9 +415,9 @@ fn gain_errors_propagate<T: Real>() {
     assert_eq!(FirstOrderPpf::new(ppf(), bad).map(drop), want);
     for kind in [
         LawKind::FirstOrderPpf,
-        LawKind::SecondOrderPpf,
-        LawKind::Baseline,
-        LawKind::BarrierPpf,
+        LawKind::PpfAsWritten,
+        LawKind::NonPpf,
+        LawKind::PpfBarrier,
     ] {
         assert_eq!(Law::new(kind, ppf(), T::lit(0.8), bad).map(drop), want);
     }
@@ -467,9 +463,9 @@ fn error_messages() {
 fn measurement_checks<T: Real>() {
     let laws = [
         LawKind::FirstOrderPpf,
-        LawKind::SecondOrderPpf,
-        LawKind::Baseline,
-        LawKind::BarrierPpf,
+        LawKind::PpfAsWritten,
+        LawKind::NonPpf,
+        LawKind::PpfBarrier,
     ]
     .map(|k| Law::new(k, ppf(), T::lit(0.8), law_cfg()).unwrap());
     let good = Measurement::second_order(T::lit(0.1), T::lit(1.0), T::lit(-0.3))

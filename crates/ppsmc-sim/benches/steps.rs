@@ -42,9 +42,9 @@ fn paper_law<T: Real>(kind: LawKind) -> Law<T, ExpPpf<T>> {
 }
 
 const KINDS: [LawKind; 4] = [
-    LawKind::Baseline,
-    LawKind::SecondOrderPpf,
-    LawKind::BarrierPpf,
+    LawKind::NonPpf,
+    LawKind::PpfAsWritten,
+    LawKind::PpfBarrier,
     LawKind::FirstOrderPpf,
 ];
 
@@ -121,11 +121,7 @@ fn sim_step(c: &mut Criterion) {
             ..SimConfig::default()
         };
         g.throughput(Throughput::Elements(cfg.steps() as u64));
-        for kind in [
-            LawKind::Baseline,
-            LawKind::SecondOrderPpf,
-            LawKind::BarrierPpf,
-        ] {
+        for kind in [LawKind::NonPpf, LawKind::PpfAsWritten, LawKind::PpfBarrier] {
             let law = paper_law::<f64>(kind);
             g.bench_function(format!("{}/{}", integrator.name(), kind.name()), |b| {
                 b.iter(|| {
@@ -149,7 +145,7 @@ fn paper_run(c: &mut Criterion) {
     let dist = Signal::paper();
     let cfg = SimConfig::default();
     let mut g = c.benchmark_group("paper_run");
-    for kind in [LawKind::Baseline, LawKind::SecondOrderPpf] {
+    for kind in [LawKind::NonPpf, LawKind::PpfAsWritten] {
         let law = paper_law::<f64>(kind);
         g.bench_function(format!("{}/metrics", kind.name()), |b| {
             b.iter(|| {

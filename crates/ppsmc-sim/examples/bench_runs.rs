@@ -48,8 +48,8 @@ fn main() -> Result<(), ConfigError> {
     let threads = thread::available_parallelism().map_or(1, usize::from);
     let mut cases = Vec::new();
     for (name, kind) in [
-        ("non_ppf", LawKind::Baseline),
-        ("ppf_as_written", LawKind::SecondOrderPpf),
+        ("non_ppf", LawKind::NonPpf),
+        ("ppf_as_written", LawKind::PpfAsWritten),
     ] {
         let law = paper_law(kind)?;
         let mut acc = MetricsAcc::new(0.01);

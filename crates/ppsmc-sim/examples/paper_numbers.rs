@@ -7,11 +7,7 @@ use ppsmc_sim::prelude::*;
 fn main() -> Result<(), ConfigError> {
     let plant = OscillatorPlant::new(2.0, 0.15)?;
     let cfg = SimConfig::default();
-    for kind in [
-        LawKind::Baseline,
-        LawKind::SecondOrderPpf,
-        LawKind::BarrierPpf,
-    ] {
+    for kind in [LawKind::NonPpf, LawKind::PpfAsWritten, LawKind::PpfBarrier] {
         let law = paper::law::<f64>(kind)?;
         let r = simulate(&plant, &law, &Signal::paper(), paper::E0, &cfg);
         let m = metrics(&r.trace, 0.01);
@@ -27,7 +23,7 @@ fn main() -> Result<(), ConfigError> {
             m.peak_u
         );
     }
-    let Law::SecondOrderPpf(law) = paper::law::<f64>(LawKind::SecondOrderPpf)? else {
+    let Law::PpfAsWritten(law) = paper::law::<f64>(LawKind::PpfAsWritten)? else {
         return Ok(());
     };
     let mut tr = Trace::default();

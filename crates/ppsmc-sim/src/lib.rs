@@ -10,7 +10,7 @@
 //! let ppf = ExpPpf::new(ExpPpfConfig { rho0: 2.5, rho_inf: 0.35, lambda: 1.4 }).unwrap();
 //! let gain = HybridGainConfig { k0: 0.8, k1: 1.6, gamma: 0.7, eps0: 0.3, eps: 0.01,
 //!     inner: InnerLaw::Gaussian { lambda: 0.9 } };
-//! let law = Baseline::new(ppf, 0.8, LawConfig::new(gain)).unwrap();
+//! let law = NonPpf::new(ppf, 0.8, LawConfig::new(gain)).unwrap();
 //! let plant = OscillatorPlant::new(2.0, 0.15).unwrap();
 //! let run = simulate(&plant, &law, &Signal::paper(), [2.0, -0.3], &SimConfig::default());
 //! assert!(run.stop.completed());

@@ -88,6 +88,7 @@ pub enum SimError {
 
 /// The simulation horizon and method.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SimConfig {
     /// Horizon T, s (default 10).
     pub t_end: f64,

@@ -67,11 +67,7 @@ fn paper_law(kind: LawKind) -> Law<f64, ExpPpf<f64>> {
     ppsmc_core::paper::law(kind).unwrap()
 }
 
-const KINDS: [LawKind; 3] = [
-    LawKind::Baseline,
-    LawKind::SecondOrderPpf,
-    LawKind::BarrierPpf,
-];
+const KINDS: [LawKind; 3] = [LawKind::NonPpf, LawKind::PpfAsWritten, LawKind::PpfBarrier];
 
 #[test]
 fn the_counter_sees_allocations() {

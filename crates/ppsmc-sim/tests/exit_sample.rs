@@ -11,7 +11,7 @@ use ppsmc_sim::prelude::*;
 fn leaving_run() -> (SimResult, Metrics, SimConfig) {
     let lc = ppsmc_core::paper::law_config::<f64>().with_u_max(Some(0.3));
     let law = Law::new(
-        LawKind::BarrierPpf,
+        LawKind::PpfBarrier,
         ppsmc_core::paper::ppf().unwrap(),
         0.8,
         lc,

@@ -167,7 +167,7 @@ fn rel(a: f64, b: f64) -> f64 {
 /// 1e-6 (measured: at most 8e-8).
 #[test]
 fn f32_controller_matches_f64_on_the_paper_scenario() {
-    for kind in [LawKind::Baseline, LawKind::SecondOrderPpf] {
+    for kind in [LawKind::NonPpf, LawKind::PpfAsWritten] {
         let d = compare(kind, 0.8);
         assert!(d.du < 2e-4, "{}: max |du| = {:e}", kind.name(), d.du);
         for (name, a, b) in d.metrics {
@@ -184,7 +184,7 @@ fn f32_controller_matches_f64_on_the_paper_scenario() {
 #[test]
 fn f32_barrier_law_matches_f64() {
     for (c, du_max) in [(3.0, 2e-4), (0.8, 5e-3)] {
-        let d = compare(LawKind::BarrierPpf, c);
+        let d = compare(LawKind::PpfBarrier, c);
         assert!(d.du < du_max, "barrier c={c}: max |du| = {:e}", d.du);
         for (name, a, b) in d.metrics {
             assert!(rel(a, b) < 1e-5, "barrier c={c} {name}: f64 {a} f32 {b}");

@@ -134,7 +134,7 @@ fn vec5(m: &Metrics) -> [f64; 5] {
 /// step), so their difference is Euler's integration error: first order in dt.
 #[test]
 fn euler_and_rk4_agree_on_paper_metrics_and_the_gap_shrinks_tenfold_with_dt() {
-    for kind in [LawKind::Baseline, LawKind::SecondOrderPpf] {
+    for kind in [LawKind::NonPpf, LawKind::PpfAsWritten] {
         let e = vec5(&paper_metrics(Integrator::Euler, 1e-3, kind));
         let r = vec5(&paper_metrics(Integrator::Rk4, 1e-3, kind));
         let ef = vec5(&paper_metrics(Integrator::Euler, 1e-4, kind));

@@ -172,7 +172,7 @@ fn measure(effort: Effort) -> Result<Vec<Case>> {
             .context("the paper scenario has no initial state")?;
         let steps = scen.sim.steps() as f64;
         for def in &scen.controllers {
-            let law = def.spec.law.kind().name();
+            let law = def.spec.law.name();
             // Check the law builds and the run completes, warm up, and size the batches.
             scen.law(&def.spec, x0)
                 .map_err(|e| anyhow::anyhow!("controllers.{}: {e}", def.key))?;

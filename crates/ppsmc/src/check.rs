@@ -805,10 +805,10 @@ pub fn certificate(scn: &Scenario, d: &Design, x0: State) -> Certificate {
                 cert.peak = psi(cert.xi_bound);
             }
         }
-        LawKind::SecondOrderPpf | LawKind::BarrierPpf | LawKind::Baseline => {
+        LawKind::PpfAsWritten | LawKind::PpfBarrier | LawKind::NonPpf => {
             let s0 = match d.kind {
-                LawKind::SecondOrderPpf => x0[1] + d.c * p0,
-                LawKind::BarrierPpf => x0[1] + d.c * xi0,
+                LawKind::PpfAsWritten => x0[1] + d.c * p0,
+                LawKind::PpfBarrier => x0[1] + d.c * xi0,
                 _ => x0[1] + d.c * x0[0],
             };
             if let Some(r) = d.r_star(scn.d_max) {
@@ -816,10 +816,10 @@ pub fn certificate(scn: &Scenario, d: &Design, x0: State) -> Certificate {
             }
             let s = cert.s_bound;
             match d.kind {
-                LawKind::SecondOrderPpf if d.c > r_sup && s.is_finite() => {
+                LawKind::PpfAsWritten if d.c > r_sup && s.is_finite() => {
                     cert.peak = p0.abs().max(s / (d.c - r_sup));
                 }
-                LawKind::BarrierPpf if s.is_finite() => {
+                LawKind::PpfBarrier if s.is_finite() => {
                     cert.xi_bound = xi0.abs().max(barrier_xi_root(s, d.c, r_sup));
                     cert.peak = psi(cert.xi_bound);
                 }
@@ -827,7 +827,7 @@ pub fn certificate(scn: &Scenario, d: &Design, x0: State) -> Certificate {
             }
         }
     }
-    if cert.peak < 1.0 && d.kind != LawKind::Baseline {
+    if cert.peak < 1.0 && d.kind != LawKind::NonPpf {
         let (u, sampled) = u_bound(scn, d, &cert);
         cert.u_bound = u;
         cert.u_sampled = sampled;
@@ -858,12 +858,12 @@ fn u_bound(scn: &Scenario, d: &Design, cert: &Certificate) -> (f64, bool) {
                     s,
                 )
             }
-            LawKind::SecondOrderPpf => {
+            LawKind::PpfAsWritten => {
                 let e2 = cert.s_bound + d.c * p;
                 let (f, g, s) = model_bound(scn, t, e1max, e2);
                 ((f + d.c * (e2 + rho_dot.abs() * p) / rho + g_sup) / g, s)
             }
-            LawKind::BarrierPpf => {
+            LawKind::PpfBarrier => {
                 let e2 = cert.s_bound + d.c * cert.xi_bound;
                 let (f, g, s) = model_bound(scn, t, e1max, e2);
                 let chi_max = chi(cert.xi_bound, rho);
@@ -872,7 +872,7 @@ fn u_bound(scn: &Scenario, d: &Design, cert: &Certificate) -> (f64, bool) {
                     s,
                 )
             }
-            LawKind::Baseline => (f64::INFINITY, false),
+            LawKind::NonPpf => (f64::INFINITY, false),
         };
         sampled |= s;
         best = if u.is_nan() {
@@ -1186,7 +1186,7 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
             )
             .on(key, None),
         );
-        if d.kind == LawKind::SecondOrderPpf {
+        if d.kind == LawKind::PpfAsWritten {
             conditions.push(
                 Condition::new(
                     "surface_invariance",
@@ -1254,11 +1254,11 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
             let cert = certificate(scn, &d, *x0);
             let s0 = match d.kind {
                 LawKind::FirstOrderPpf => xi0,
-                LawKind::SecondOrderPpf => x0[1] + d.c * x0[0] / rho0,
-                LawKind::BarrierPpf => x0[1] + d.c * xi_from_x(x0[0], rho0).unwrap_or(0.0),
-                LawKind::Baseline => x0[1] + d.c * x0[0],
+                LawKind::PpfAsWritten => x0[1] + d.c * x0[0] / rho0,
+                LawKind::PpfBarrier => x0[1] + d.c * xi_from_x(x0[0], rho0).unwrap_or(0.0),
+                LawKind::NonPpf => x0[1] + d.c * x0[0],
             };
-            if d.kind != LawKind::Baseline {
+            if d.kind != LawKind::NonPpf {
                 let (eq, detail) = match d.kind {
                     LawKind::FirstOrderPpf => (
                         "thm:first_order (1); derived in check.rs",
@@ -1269,7 +1269,7 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
                             num(Some(cert.xi_bound))
                         ),
                     ),
-                    LawKind::SecondOrderPpf => (
+                    LawKind::PpfAsWritten => (
                         "eq:s_def sos; derived in check.rs (p' = (s - (c + rho') p)/rho)",
                         format!(
                             "|s(t)| <= S = max(|s(0)|, r*) = {} (s(0) = {}); the envelope needs c - sup(-rho') = {} > S, then |e1|/rho <= max(|e1(0)|/rho0, S/(c - sup(-rho'))); c >= sup(-rho') alone is only invariance on s = 0",
@@ -1313,8 +1313,8 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
                         format!(
                             "the largest |u| the law can ask for on the certified set (|e1| <= rho P, |e2| <= {}, |s| <= S), a conservative box bound{}. {}",
                             match d.kind {
-                                LawKind::BarrierPpf => "S + c Xi",
-                                LawKind::SecondOrderPpf => "S + c P",
+                                LawKind::PpfBarrier => "S + c Xi",
+                                LawKind::PpfAsWritten => "S + c P",
                                 _ => "-",
                             },
                             if cert.u_sampled {
@@ -1630,7 +1630,7 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
                     Some(probe.max_s),
                     "S = max(|s(0)|, r*): certified sup |s| of the unsaturated loop (continuous time); simulated max |s|",
                 );
-                if d.kind == LawKind::BarrierPpf {
+                if d.kind == LawKind::PpfBarrier {
                     push_sup(
                         "sup_abs_xi",
                         "derived in check.rs",
@@ -1640,7 +1640,7 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
                     );
                 }
             }
-            if d.kind != LawKind::Baseline {
+            if d.kind != LawKind::NonPpf {
                 push_sup(
                     "J_peak",
                     "derived in check.rs",
@@ -1659,7 +1659,7 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
         }
     }
     Ok(CheckReport {
-        scenario: scn.file.name.clone(),
+        scenario: scn.name.clone(),
         setup: Setup::of(scn),
         conditions,
         bounds,

@@ -4,11 +4,11 @@
 pub mod bench;
 pub mod check;
 pub mod cli;
-pub mod expr;
 pub mod output;
 pub mod plots;
 pub mod reproduce;
 pub mod run_cmd;
-pub mod scenario;
 pub mod sweep;
 pub mod tune;
+
+pub use ppsmc_engine::scenario;

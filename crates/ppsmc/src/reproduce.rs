@@ -139,16 +139,16 @@ fn print_table(r: &Reading) {
 fn run_named(scn: &Scenario, key: &str, x0: State) -> Result<RunResult> {
     let def = scn
         .controller(key)
-        .ok_or_else(|| anyhow!("scenario {} has no controller `{key}`", scn.file.name))?;
+        .ok_or_else(|| anyhow!("scenario {} has no controller `{key}`", scn.name))?;
     scn.run(def, x0)
-        .with_context(|| format!("building controller `{key}` of {}", scn.file.name))
+        .with_context(|| format!("building controller `{key}` of {}", scn.name))
 }
 
 fn first_x0(scn: &Scenario) -> Result<State> {
     scn.initial
         .first()
         .copied()
-        .ok_or_else(|| anyhow!("scenario {} has no initial condition", scn.file.name))
+        .ok_or_else(|| anyhow!("scenario {} has no initial condition", scn.name))
 }
 
 /// Runs everything and writes the files into `out`.
@@ -206,7 +206,7 @@ pub fn run(out: &Path) -> Result<()> {
             name: "certified",
             description: format!(
                 "The tuned PPF-aware design (scenarios/paper-second-order-certified.toml, written by `ppsmc tune paper-second-order`) on the paper's plant, PPF and disturbance, physical state integrated, against the same non-PPF baseline. Gains: law {}, c = {}, {}, |u| <= {}.",
-                cdef.spec.law.kind().name(),
+                cdef.spec.law.name(),
                 cdef.spec.c.unwrap_or(f64::NAN),
                 gains_text(&cdef.spec.gain),
                 cdef.spec.u_max.map(|u| u.to_string()).unwrap_or("none".into())
@@ -457,7 +457,7 @@ fn check_items(
     let fdef = fo.controllers.first();
     if let Some(def) = fdef {
         let g = &def.spec.gain;
-        if let crate::scenario::InnerSpec::MixedPower { a, b, alpha } = g.inner {
+        if let InnerLaw::MixedPower { a, b, alpha } = g.inner {
             let gin = a * g.eps.powf(g.gamma) + b * g.eps.powf(alpha);
             let dbe = dbar_xi(g.eps, d_max, rho_inf);
             let r = theory::mixed_power_root(a, b, g.gamma, alpha, dbe).unwrap_or(f64::NAN);
@@ -524,11 +524,11 @@ fn check_items(
     // 5
     if let Some(def) = fdef {
         let g = &def.spec.gain;
-        if let crate::scenario::InnerSpec::MixedPower { a, b, alpha } = g.inner {
+        if let InnerLaw::MixedPower { a, b, alpha } = g.inner {
             let tin = theory::t_in_mixed(a, b, g.gamma, alpha).unwrap_or(f64::INFINITY);
             let sdef = so.controller("ppf");
             let gauss = sdef.and_then(|d| match d.spec.gain.inner {
-                crate::scenario::InnerSpec::Gaussian { lambda } => Some((lambda, d.spec.gain)),
+                InnerLaw::Gaussian { lambda } => Some((lambda, d.spec.gain)),
                 _ => None,
             });
             let gtxt = gauss
@@ -573,10 +573,10 @@ fn gains_text(g: &crate::scenario::GainSpec) -> String {
         crate::scenario::K0Spec::Guideline { guideline } => format!("k0 = {guideline} x guideline"),
     };
     let inner = match g.inner {
-        crate::scenario::InnerSpec::Gaussian { lambda } => {
+        InnerLaw::Gaussian { lambda } => {
             format!("Gaussian inner gain Lambda = {lambda}")
         }
-        crate::scenario::InnerSpec::MixedPower { a, b, alpha } => {
+        InnerLaw::MixedPower { a, b, alpha } => {
             format!("mixed-power inner gain a = {a}, b = {b}, alpha = {alpha}")
         }
     };

@@ -90,7 +90,7 @@ pub fn file_safe(key: &str) -> String {
 
 /// The default output folder of a scenario: `results/<name>`.
 pub fn default_out(scn: &Scenario) -> PathBuf {
-    let name = file_safe(&scn.file.name);
+    let name = file_safe(&scn.name);
     // An empty name, `.` or `..` would write into results/ itself or above it.
     let name = if name.chars().all(|c| c == '.') {
         "scenario".to_string()
@@ -109,8 +109,8 @@ fn check_unique_outputs(scenario: &str, scn: &Scenario) -> Result<(), scenario::
         line: None,
         message,
     };
-    for (i, a) in scn.file.initial.iter().enumerate() {
-        if let Some(j) = scn.file.initial.iter().take(i).position(|b| b == a) {
+    for (i, a) in scn.initial_written.iter().enumerate() {
+        if let Some(j) = scn.initial_written.iter().take(i).position(|b| b == a) {
             return Err(err(
                 "initial",
                 format!(
@@ -178,7 +178,7 @@ pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
     let mut traces: Vec<(String, Trace)> = Vec::new();
     let mut infeasible = Vec::new();
     let mut first = true;
-    for (i, (x0, written)) in scn.initial.iter().zip(&scn.file.initial).enumerate() {
+    for (i, (x0, written)) in scn.initial.iter().zip(&scn.initial_written).enumerate() {
         if !scn.feasible(x0) {
             infeasible.push(format!(
                 "initial condition {i} ({written:?}): |e1(0)| = {} >= rho0 = {}, outside the envelope at t = 0; not simulated",
@@ -214,7 +214,7 @@ pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
         first = false;
     }
     let file = MetricsFile {
-        scenario: scn.file.name.clone(),
+        scenario: scn.name.clone(),
         controllers: entries,
         infeasible_initial: infeasible,
     };
@@ -265,7 +265,7 @@ fn describe_stop(scn: &Scenario, stop: &Stop) -> String {
         Stop::InputGainTooSmall { .. } => format!(
             "{} (below plant.g_min = {}): the law cannot cancel the model there",
             stop.describe(),
-            scn.file.plant.g_min()
+            scn.g_min
         ),
         s => s.describe(),
     }
@@ -293,9 +293,9 @@ fn write_figure(
         return Ok(false);
     }
     // The figure's width fits about 90 characters of title.
-    let long = format!("{}: {}", scn.file.name, scn.file.description);
-    let title = if scn.file.description.is_empty() || long.chars().count() > 90 {
-        scn.file.name.clone()
+    let long = format!("{}: {}", scn.name, scn.description);
+    let title = if scn.description.is_empty() || long.chars().count() > 90 {
+        scn.name.clone()
     } else {
         long
     };

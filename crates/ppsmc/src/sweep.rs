@@ -873,8 +873,8 @@ impl Sweep {
                     ),
                 )
             })?;
-            let base_omega = match scn.file.disturbance {
-                scenario::SignalSpec::Sine { omega, .. } => Some(omega),
+            let base_omega = match scn.disturbance {
+                Signal::Sine { omega, .. } => Some(omega),
                 _ => None,
             };
             if let Some(mc) = &file.monte_carlo {
@@ -896,7 +896,7 @@ impl Sweep {
                 .unwrap_or_else(|| default_name.to_string()),
             description: file.description.clone(),
             base: file.base.clone(),
-            scenario: base.file.name.clone(),
+            scenario: base.name.clone(),
             base_fingerprint: fnv1a(base_text.as_bytes()),
             controller: file.controller.clone(),
             axes,

@@ -56,8 +56,7 @@ use crate::check::{self, CheckReport};
 use crate::cli::Failure;
 use crate::output::write_atomic;
 use crate::scenario::{
-    self, ControllerDef, ControllerSpec, GainSpec, InnerSpec, K0Spec, LawName, Scenario,
-    ScenarioFile,
+    self, ControllerDef, ControllerSpec, GainSpec, K0Spec, Scenario, ScenarioFile,
 };
 use anyhow::{Context, anyhow};
 use indexmap::IndexMap;
@@ -512,18 +511,18 @@ impl<'a> Space<'a> {
         self.scn.order() == Order::First
     }
     fn mixed(&self) -> bool {
-        matches!(self.tmpl.gain.inner, InnerSpec::MixedPower { .. })
+        matches!(self.tmpl.gain.inner, InnerLaw::MixedPower { .. })
     }
-    fn laws(&self) -> Vec<LawName> {
+    fn laws(&self) -> Vec<LawKind> {
         if self.first_order() {
-            vec![LawName::FirstOrderPpf]
+            vec![LawKind::FirstOrderPpf]
         } else {
-            vec![LawName::PpfBarrier, LawName::PpfAsWritten]
+            vec![LawKind::PpfBarrier, LawKind::PpfAsWritten]
         }
     }
-    fn dims(&self, law: LawName) -> usize {
+    fn dims(&self, law: LawKind) -> usize {
         let base = 4 + usize::from(self.mixed());
-        if law == LawName::FirstOrderPpf {
+        if law == LawKind::FirstOrderPpf {
             base
         } else {
             base + 1
@@ -557,7 +556,7 @@ impl<'a> Space<'a> {
     }
 
     /// The controller at point x of the unit cube.
-    fn spec(&self, law: LawName, x: &[f64]) -> ControllerSpec {
+    fn spec(&self, law: LawKind, x: &[f64]) -> ControllerSpec {
         let g = &self.tmpl.gain;
         let r_sup = self.scn.ppf.sup_neg_rho_dot();
         let mut i = 0;
@@ -567,11 +566,11 @@ impl<'a> Space<'a> {
             v
         };
         let c = match law {
-            LawName::PpfBarrier => Some(round5(lerp_log(0.5, 30.0, next()))),
-            LawName::PpfAsWritten | LawName::NonPpf => {
+            LawKind::PpfBarrier => Some(round5(lerp_log(0.5, 30.0, next()))),
+            LawKind::PpfAsWritten | LawKind::NonPpf => {
                 Some(round5(lerp_log(r_sup, 10.0 * r_sup, next())).max(r_sup))
             }
-            LawName::FirstOrderPpf => None,
+            LawKind::FirstOrderPpf => None,
         };
         let k1 = round5(20.0 * next().powi(2));
         let eps = round5(lerp_log(g.eps0 / 100.0, g.eps0, next())).min(g.eps0);
@@ -583,17 +582,17 @@ impl<'a> Space<'a> {
         let dbar_in = self.dbar_in(eps);
         let m_in = 1.0 + lerp_log(0.01, 50.0, next());
         let inner = match g.inner {
-            InnerSpec::Gaussian { .. } => {
+            InnerLaw::Gaussian { .. } => {
                 let base = dbar_in
                     / ((std::f64::consts::PI / 2.0).sqrt() * (-eps * eps / 2.0).exp() * sig);
-                InnerSpec::Gaussian {
+                InnerLaw::Gaussian {
                     lambda: round5(base.max(0.01) * m_in),
                 }
             }
-            InnerSpec::MixedPower { alpha, .. } => {
+            InnerLaw::MixedPower { alpha, .. } => {
                 let total = (dbar_in / sig).max(0.01) * m_in;
                 let w = 0.02 + 0.96 * next();
-                InnerSpec::MixedPower {
+                InnerLaw::MixedPower {
                     a: round5(w * total / eps.powf(g.gamma)),
                     b: round5((1.0 - w) * total / eps.powf(alpha)),
                     alpha,
@@ -603,10 +602,10 @@ impl<'a> Space<'a> {
         ControllerSpec {
             law,
             label: Some(match law {
-                LawName::PpfBarrier => "PPF-aware (barrier, tuned)".into(),
-                LawName::PpfAsWritten => "PPF-aware (as written, tuned)".into(),
-                LawName::FirstOrderPpf => "PPF-aware (first order, tuned)".into(),
-                LawName::NonPpf => "non-PPF (tuned)".into(),
+                LawKind::PpfBarrier => "PPF-aware (barrier, tuned)".into(),
+                LawKind::PpfAsWritten => "PPF-aware (as written, tuned)".into(),
+                LawKind::FirstOrderPpf => "PPF-aware (first order, tuned)".into(),
+                LawKind::NonPpf => "non-PPF (tuned)".into(),
             }),
             c,
             gain: GainSpec {
@@ -641,7 +640,7 @@ impl<'a> Space<'a> {
         let dbar_out = self.dbar_out(eps);
         let mut ok = cfg.k0 > dbar_out && d.h_out(eps) > dbar_out && d.h_in(eps) > dbar_in;
         ok &= d.residual(dbar_in).is_some_and(|r| r <= eps);
-        if spec.law == LawName::PpfAsWritten {
+        if spec.law == LawKind::PpfAsWritten {
             ok &= spec.c.unwrap_or(0.0) >= self.scn.ppf.sup_neg_rho_dot();
         }
         if let InnerLaw::MixedPower { a, b, alpha } = cfg.inner {
@@ -677,11 +676,11 @@ impl<'a> Space<'a> {
         obj.is_finite().then_some(Eval { obj, metrics })
     }
 
-    fn eval(&self, law: LawName, x: &[f64]) -> Option<Eval> {
+    fn eval(&self, law: LawKind, x: &[f64]) -> Option<Eval> {
         self.eval_why(law, x).ok()
     }
 
-    fn eval_why(&self, law: LawName, x: &[f64]) -> Result<Eval, Reject> {
+    fn eval_why(&self, law: LawKind, x: &[f64]) -> Result<Eval, Reject> {
         let spec = self.spec(law, x);
         if !self.conditions_hold(&spec) {
             return Err(Reject::Conditions);
@@ -693,7 +692,7 @@ impl<'a> Space<'a> {
 /// A feasible point of the search.
 #[derive(Debug, Clone)]
 struct Cand {
-    law: LawName,
+    law: LawKind,
     x: Vec<f64>,
     eval: Eval,
 }
@@ -770,7 +769,7 @@ fn search(sp: &Space<'_>, o: &TuneOptions) -> SearchResult {
         }
         found.sort_by(|a, b| a.eval.obj.total_cmp(&b.eval.obj));
         per_law.push(LawSummary {
-            law: law.kind().name().to_string(),
+            law: law.name().to_string(),
             best: found.first().map(|c| c.eval.obj),
             sampled,
             rejected_conditions,
@@ -788,7 +787,7 @@ fn search(sp: &Space<'_>, o: &TuneOptions) -> SearchResult {
 
 /// Bounded pattern search from `start`; returns every feasible point it accepted and
 /// the number of simulations.
-fn pattern_search(sp: &Space<'_>, law: LawName, start: Cand, iters: usize) -> (Vec<Cand>, usize) {
+fn pattern_search(sp: &Space<'_>, law: LawKind, start: Cand, iters: usize) -> (Vec<Cand>, usize) {
     let mut cur = start;
     let mut h = 0.1;
     let mut n = 0;
@@ -834,13 +833,15 @@ fn pattern_search(sp: &Space<'_>, law: LawName, start: Cand, iters: usize) -> (V
 fn template(scn: &Scenario) -> anyhow::Result<&ControllerDef> {
     scn.controllers
         .iter()
-        .find(|c| c.spec.law != LawName::NonPpf)
+        .find(|c| c.spec.law != LawKind::NonPpf)
         .or(scn.controllers.first())
-        .ok_or_else(|| anyhow!("scenario {} has no controller", scn.file.name))
+        .ok_or_else(|| anyhow!("scenario {} has no controller", scn.name))
 }
 
 /// Tunes scenario `scn` (see the module docs).
-pub fn tune(scn: &Scenario, o: &TuneOptions) -> anyhow::Result<TuneOutcome> {
+/// `src` is the file `scn` was built from: the tuned file keeps its plant, disturbance,
+/// PPF and horizon.
+pub fn tune(scn: &Scenario, src: &ScenarioFile, o: &TuneOptions) -> anyhow::Result<TuneOutcome> {
     let tmpl = template(scn)?;
     let u_max = o.u_max.or(tmpl.spec.u_max);
     if let Some(u) = u_max
@@ -857,7 +858,7 @@ pub fn tune(scn: &Scenario, o: &TuneOptions) -> anyhow::Result<TuneOutcome> {
     if x0s.is_empty() {
         return Err(anyhow!(
             "scenario {} has no initial condition inside the envelope: nothing can be tuned",
-            scn.file.name
+            scn.name
         ));
     }
     let sign = check::Design::new(scn, tmpl, x0s.first().copied().unwrap_or_default())?.sign;
@@ -925,7 +926,7 @@ pub fn tune(scn: &Scenario, o: &TuneOptions) -> anyhow::Result<TuneOutcome> {
             filter: None,
             robustness: None,
             robustness_seconds: 0.0,
-            file: scn.file.clone(),
+            file: src.clone(),
         });
     }
     // Choose among the best candidates by a short robustness check.
@@ -973,7 +974,7 @@ pub fn tune(scn: &Scenario, o: &TuneOptions) -> anyhow::Result<TuneOutcome> {
         )
     });
     let robustness_seconds = t_rob.elapsed().as_secs_f64();
-    let file = tuned_file(scn, &spec, o);
+    let file = tuned_file(scn, src, &spec, o);
     Ok(TuneOutcome {
         met_limit: true,
         u_max,
@@ -995,8 +996,12 @@ pub fn tune(scn: &Scenario, o: &TuneOptions) -> anyhow::Result<TuneOutcome> {
 /// The tuned scenario: the source's plant, disturbance, PPF, horizon and feasible initial
 /// conditions (those outside the envelope are dropped: nothing can hold for them) with
 /// the one tuned controller `certified`; named `<source>-certified`.
-fn tuned_file(scn: &Scenario, spec: &ControllerSpec, o: &TuneOptions) -> ScenarioFile {
-    let src = &scn.file;
+fn tuned_file(
+    scn: &Scenario,
+    src: &ScenarioFile,
+    spec: &ControllerSpec,
+    o: &TuneOptions,
+) -> ScenarioFile {
     let name = if src.name.ends_with("-certified") {
         src.name.clone()
     } else {
@@ -1013,7 +1018,7 @@ fn tuned_file(scn: &Scenario, spec: &ControllerSpec, o: &TuneOptions) -> Scenari
                 Objective::Iae => "iae",
                 Objective::Ju => "ju",
             },
-            spec.law.kind().name(),
+            spec.law.name(),
             src.name,
             spec.u_max
                 .map(|u| format!("|u| <= {u}"))
@@ -1041,7 +1046,7 @@ pub fn tuned_text(scn: &Scenario, o: &TuneOptions, res: &TuneOutcome) -> anyhow:
     let _ = writeln!(
         h,
         "# Written by `ppsmc tune {} --objective {}{}{}` (ppsmc {}, seed {}).",
-        scn.file.name,
+        scn.name,
         match o.objective {
             Objective::Iae => "iae",
             Objective::Ju => "ju",
@@ -1097,14 +1102,14 @@ pub fn gains_line(spec: &ControllerSpec) -> String {
         K0Spec::Guideline { guideline } => format!("{guideline} x guideline"),
     };
     let inner = match g.inner {
-        InnerSpec::Gaussian { lambda } => format!("Gaussian Lambda = {lambda}"),
-        InnerSpec::MixedPower { a, b, alpha } => {
+        InnerLaw::Gaussian { lambda } => format!("Gaussian Lambda = {lambda}"),
+        InnerLaw::MixedPower { a, b, alpha } => {
             format!("mixed power a = {a}, b = {b}, alpha = {alpha}")
         }
     };
     format!(
         "law {}{}, k0 = {k0}, k1 = {}, gamma = {}, eps0 = {}, eps = {}, {inner}, sign {}, u_max = {}",
-        spec.law.kind().name(),
+        spec.law.name(),
         spec.c.map(|c| format!(", c = {c}")).unwrap_or_default(),
         g.k1,
         g.gamma,
@@ -1115,12 +1120,12 @@ pub fn gains_line(spec: &ControllerSpec) -> String {
     )
 }
 
-fn sign_text(s: scenario::SignSpec) -> String {
+fn sign_text(s: SignFn<f64>) -> String {
     match s {
-        scenario::SignSpec::Hard => "hard".into(),
-        scenario::SignSpec::Smooth { delta } => format!("s/(|s| + {delta})"),
-        scenario::SignSpec::Saturation { delta } => format!("sat(s/{delta})"),
-        scenario::SignSpec::Tanh { delta } => format!("tanh(s/{delta})"),
+        SignFn::Hard => "hard".into(),
+        SignFn::Smooth { delta } => format!("s/(|s| + {delta})"),
+        SignFn::Saturation { delta } => format!("sat(s/{delta})"),
+        SignFn::Tanh { delta } => format!("tanh(s/{delta})"),
     }
 }
 
@@ -1185,22 +1190,22 @@ pub fn run(scenario: &str, o: &TuneOptions, out: Option<&Path>) -> Result<u8, Fa
             error: anyhow!("--u-max must be a finite number > 0, got {u}"),
         });
     }
-    let scn = scenario::load(scenario)?;
+    let (src, scn) = scenario::load_with_file(scenario)?;
     if !scn.initial.iter().any(|x| scn.feasible(x)) {
         return Err(Failure {
             code: 2,
             error: anyhow!(
                 "scenario {} has no initial condition inside the envelope (|e1(0)| < rho0): nothing can be tuned",
-                scn.file.name
+                scn.name
             ),
         });
     }
     let t0 = Instant::now();
-    let res = tune(&scn, o)?;
+    let res = tune(&scn, &src, o)?;
     let elapsed = t0.elapsed().as_secs_f64();
     println!(
         "ppsmc tune {}: objective {}, u_max = {}, {} simulations in {:.2} s on {} threads",
-        scn.file.name,
+        scn.name,
         o.objective.name(),
         res.u_max.map(|u| u.to_string()).unwrap_or("none".into()),
         res.evaluations,

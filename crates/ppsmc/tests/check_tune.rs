@@ -356,10 +356,10 @@ fn assert_design_ok(scn: &Scenario) {
 
 #[test]
 fn tune_paper_second_order_keeps_the_envelope_at_the_limit() {
-    let scn = scenario::load("paper-second-order").unwrap();
+    let (src, scn) = scenario::load_with_file("paper-second-order").unwrap();
     let mut o = TuneOptions::with_budget(Budget::Quick, Objective::Iae);
     o.robust_runs = 16;
-    let res = tune::tune(&scn, &o).unwrap();
+    let res = tune::tune(&scn, &src, &o).unwrap();
     assert!(res.met_limit);
     assert_eq!(res.u_max, Some(6.097));
     assert_eq!(res.spec.u_max, Some(6.097));
@@ -369,7 +369,7 @@ fn tune_paper_second_order_keeps_the_envelope_at_the_limit() {
     // The written scenario loads and reproduces the design.
     let text = tune::tuned_text(&scn, &o, &res).unwrap();
     let tuned = Scenario::from_text(&text, "tuned").unwrap();
-    assert_eq!(tuned.file.name, "paper-second-order-certified");
+    assert_eq!(tuned.name, "paper-second-order-certified");
     assert_eq!(tuned.controllers.len(), 1);
     assert_design_ok(&tuned);
     // Its tunable conditions hold.

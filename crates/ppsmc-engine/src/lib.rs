@@ -1,0 +1,12 @@
+//! The ppsmc engines as a library: scenario files into validated models, the theory's
+//! conditions and bounds as typed data, Monte Carlo, sweeps, tuning and the paper's
+//! experiments. Nothing here prints, exits or parses command-line arguments; the
+//! `ppsmc` binary renders what these functions return.
+//!
+//! Layers (dependencies point one way): `ppsmc` (binary) and the Python module ->
+//! `ppsmc-engine` -> `ppsmc-sim` -> `ppsmc-core`. See `docs/architecture.md`.
+
+pub mod error;
+pub mod scenario;
+
+pub use error::Error;

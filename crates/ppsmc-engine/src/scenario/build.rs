@@ -1,0 +1,517 @@
+//! Validation: a [`ScenarioFile`] into a [`Scenario`] that holds only built values.
+
+use super::locate::{line_of, value_at};
+use super::{ControllerSpec, K0Spec, PlantSpec, ScenarioError, ScenarioFile, SignalSpec};
+use ppsmc_core::prelude::*;
+use ppsmc_sim::prelude::*;
+
+/// A plant built from a scenario.
+pub enum BuiltPlant {
+    /// x' = u + d.
+    Integrator(Integrator1),
+    /// The oscillator.
+    Oscillator(OscillatorPlant),
+    /// Expressions.
+    Expr(Box<super::expr::ExprPlant>),
+}
+
+impl Plant for BuiltPlant {
+    fn order(&self) -> Order {
+        match self {
+            BuiltPlant::Integrator(p) => p.order(),
+            BuiltPlant::Oscillator(p) => p.order(),
+            BuiltPlant::Expr(p) => p.order(),
+        }
+    }
+    #[inline]
+    fn model(&self, t: f64, x: &State) -> (f64, f64) {
+        match self {
+            BuiltPlant::Integrator(p) => p.model(t, x),
+            BuiltPlant::Oscillator(p) => p.model(t, x),
+            BuiltPlant::Expr(p) => p.model(t, x),
+        }
+    }
+}
+
+/// One validated controller of a scenario.
+#[derive(Debug, Clone)]
+pub struct ControllerDef {
+    /// Its key in `[controllers]`.
+    pub key: String,
+    /// Label for tables and legends.
+    pub label: String,
+    /// As written in the file.
+    pub spec: ControllerSpec,
+}
+
+/// A validated scenario.
+pub struct Scenario {
+    /// Its name (`name`).
+    pub name: String,
+    /// What it is (`description`, may be empty).
+    pub description: String,
+    /// The initial conditions as written, one per entry of `initial` (first-order ones
+    /// have one value); `initial` holds them as states.
+    pub initial_written: Vec<Vec<f64>>,
+    /// |g| below which a run stops (`plant.g_min`).
+    pub g_min: f64,
+    /// The plant.
+    pub plant: BuiltPlant,
+    /// Initial states.
+    pub initial: Vec<State>,
+    /// The disturbance.
+    pub disturbance: Signal,
+    /// Its bound d_max.
+    pub d_max: f64,
+    /// The PPF.
+    pub ppf: ExpPpf<f64>,
+    /// Horizon and method.
+    pub sim: SimConfig,
+    /// The controllers.
+    pub controllers: Vec<ControllerDef>,
+}
+
+fn cfg_err(e: ConfigError, prefix: &str) -> (String, String) {
+    let name = match e.param {
+        Param::GaussLambda => "inner.lambda",
+        Param::A => "inner.a",
+        Param::B => "inner.b",
+        Param::Alpha => "inner.alpha",
+        Param::Delta => "sign.delta",
+        p => p.name(),
+    };
+    let key = if prefix.is_empty() {
+        name.to_string()
+    } else {
+        format!("{prefix}.{name}")
+    };
+    let msg = match e.constraint {
+        Constraint::SumPositive => "a + b must be > 0".to_string(),
+        c => format!(
+            "{} {}",
+            name.rsplit('.').next().unwrap_or(name),
+            c.describe()
+        ),
+    };
+    (key, msg)
+}
+
+fn signal(spec: &SignalSpec, key: &str, t_end: f64) -> Result<Signal, (String, String)> {
+    let fin = |field: &str, v: f64| -> Result<f64, (String, String)> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err((format!("{key}.{field}"), format!("{field} must be finite")))
+        }
+    };
+    Ok(match spec {
+        SignalSpec::Sine {
+            amplitude,
+            omega,
+            phase,
+        } => Signal::Sine {
+            amplitude: fin("amplitude", *amplitude)?,
+            omega: fin("omega", *omega)?,
+            phase: fin("phase", *phase)?,
+        },
+        SignalSpec::Constant { value } => Signal::Constant(fin("value", *value)?),
+        SignalSpec::Step { t0, before, after } => Signal::Step {
+            t0: fin("t0", *t0)?,
+            before: fin("before", *before)?,
+            after: fin("after", *after)?,
+        },
+        SignalSpec::Random { bound, tau, seed } => {
+            let b = fin("bound", *bound)?;
+            let tau = fin("tau", *tau)?;
+            if b < 0.0 {
+                return Err((format!("{key}.bound"), "bound must be >= 0".into()));
+            }
+            if tau <= 0.0 {
+                return Err((format!("{key}.tau"), "tau must be > 0".into()));
+            }
+            Signal::Random(RandomSignal::new(b, tau, t_end, *seed))
+        }
+        SignalSpec::Sum { parts } => Signal::Sum(
+            parts
+                .iter()
+                .enumerate()
+                .map(|(i, p)| signal(p, &format!("{key}.parts.{i}"), t_end))
+                .collect::<Result<_, _>>()?,
+        ),
+        SignalSpec::None => Signal::Constant(0.0),
+    })
+}
+
+impl Scenario {
+    /// Parses and validates TOML text.
+    pub fn from_text(text: &str, source_name: &str) -> Result<Self, ScenarioError> {
+        let file = ScenarioFile::parse(text, source_name)?;
+        Self::from_file(file, Some(text), source_name)
+    }
+
+    /// Validates a parsed file; `text` (when given) locates errors by line.
+    pub fn from_file(
+        file: ScenarioFile,
+        text: Option<&str>,
+        source_name: &str,
+    ) -> Result<Self, ScenarioError> {
+        let mk = |(key, message): (String, String)| {
+            // Say what was written, when the message does not already.
+            let message = match text.and_then(|t| value_at(t, &key)) {
+                Some(v) if !message.contains("got ") => {
+                    // A rule that compares with a sibling key names its value too.
+                    let sibling = ["rho_inf", "eps0"]
+                        .into_iter()
+                        .filter(|s| message.contains(s) && !key.ends_with(s))
+                        .find_map(|s| {
+                            let path = match key.rsplit_once('.') {
+                                Some((head, _)) => format!("{head}.{s}"),
+                                None => s.to_string(),
+                            };
+                            text.and_then(|t| value_at(t, &path))
+                                .map(|w| format!(", {s} = {w}"))
+                        })
+                        .unwrap_or_default();
+                    format!("{message} (got {v}{sibling})")
+                }
+                _ => message,
+            };
+            ScenarioError {
+                source_name: source_name.into(),
+                line: text.and_then(|t| line_of(t, &key)),
+                key: Some(key),
+                message,
+            }
+        };
+        Self::validate(file).map_err(mk)
+    }
+
+    fn validate(file: ScenarioFile) -> Result<Self, (String, String)> {
+        let sim = file.sim;
+        sim.validate().map_err(|e| {
+            let key = match &e {
+                SimError::NotFinite { field, .. } | SimError::NotPositive { field, .. } => {
+                    format!("sim.{field}")
+                }
+                SimError::StepLongerThanHorizon { .. } => "sim.dt".into(),
+                SimError::TooManySteps { .. } | SimError::NotWholeSteps { .. } => "sim.dt".into(),
+            };
+            (key, e.to_string())
+        })?;
+        let ppf = ExpPpf::new(file.ppf).map_err(|e| cfg_err(e, "ppf"))?;
+        let plant = match &file.plant {
+            PlantSpec::Integrator => BuiltPlant::Integrator(Integrator1),
+            PlantSpec::Oscillator { wn, zeta } => BuiltPlant::Oscillator(
+                OscillatorPlant::new(*wn, *zeta).map_err(|e| cfg_err(e, "plant"))?,
+            ),
+            PlantSpec::FirstOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
+                super::expr::ExprPlant::new(Order::First, f, g, params)?,
+            )),
+            PlantSpec::SecondOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
+                super::expr::ExprPlant::new(Order::Second, f, g, params)?,
+            )),
+        };
+        let g_min = file.plant.g_min();
+        if !(g_min.is_finite() && g_min > 0.0) {
+            return Err((
+                "plant.g_min".into(),
+                format!("g_min must be finite and > 0, got {g_min}"),
+            ));
+        }
+        let order = plant.order();
+        let dim = match order {
+            Order::First => 1,
+            Order::Second => 2,
+        };
+        if file.initial.is_empty() {
+            return Err((
+                "initial".into(),
+                "at least one initial condition is needed".into(),
+            ));
+        }
+        let mut initial = Vec::new();
+        for (i, x) in file.initial.iter().enumerate() {
+            if x.len() != dim {
+                return Err((
+                    format!("initial.{i}"),
+                    format!(
+                        "initial condition {i} has {} values; a {} plant needs {dim}",
+                        x.len(),
+                        if dim == 1 {
+                            "first-order"
+                        } else {
+                            "second-order"
+                        }
+                    ),
+                ));
+            }
+            if x.iter().any(|v| !v.is_finite()) {
+                return Err((
+                    format!("initial.{i}"),
+                    format!("initial condition {i} must be finite"),
+                ));
+            }
+            let e1 = x.first().copied().unwrap_or(0.0);
+            if !file.allow_infeasible_initial && e1.abs() >= ppf.rho0() {
+                return Err((
+                    format!("initial.{i}"),
+                    format!(
+                        "initial condition {i}: |e1(0)| = {} must be < rho0 = {} (inside the envelope); set allow_infeasible_initial = true to keep it as a reported, unsimulated case",
+                        e1.abs(),
+                        ppf.rho0()
+                    ),
+                ));
+            }
+            let x0 = [e1, x.get(1).copied().unwrap_or(0.0)];
+            if let BuiltPlant::Expr(p) = &plant {
+                let (fv, gv) = p.model(0.0, &x0);
+                if !fv.is_finite() {
+                    return Err((
+                        "plant.f".into(),
+                        format!("f is not finite ({fv}) at initial condition {i}, t = 0"),
+                    ));
+                }
+                if !gv.is_finite() {
+                    return Err((
+                        "plant.g".into(),
+                        format!("g is not finite ({gv}) at initial condition {i}, t = 0"),
+                    ));
+                }
+                if !(gv.abs() >= g_min) {
+                    return Err((
+                        "plant.g".into(),
+                        format!(
+                            "|g| = {} at initial condition {i}, t = 0 is below plant.g_min = {g_min}: the input has no effect there",
+                            gv.abs()
+                        ),
+                    ));
+                }
+            }
+            initial.push(x0);
+        }
+        let disturbance = signal(&file.disturbance, "disturbance", sim.t_end)?;
+        let d_max = disturbance.bound();
+        if file.controllers.is_empty() {
+            return Err((
+                "controllers".into(),
+                "at least one controller is needed".into(),
+            ));
+        }
+        let mut controllers = Vec::new();
+        for (key, spec) in &file.controllers {
+            let prefix = format!("controllers.{key}");
+            let kind = spec.law;
+            if kind.second_order() != (order == Order::Second) {
+                return Err((
+                    format!("{prefix}.law"),
+                    format!(
+                        "law `{}` needs a {} plant",
+                        kind.name(),
+                        if kind.second_order() {
+                            "second-order"
+                        } else {
+                            "first-order"
+                        }
+                    ),
+                ));
+            }
+            if kind.second_order() && spec.c.is_none() {
+                return Err((
+                    format!("{prefix}.c"),
+                    "c is required for second-order laws".into(),
+                ));
+            }
+            if !kind.second_order() && spec.c.is_some() {
+                return Err((
+                    format!("{prefix}.c"),
+                    "c (the surface slope) is not used by first_order_ppf, whose surface is xi itself; remove it".into(),
+                ));
+            }
+            if let K0Spec::Guideline { guideline } = spec.gain.k0
+                && !(guideline.is_finite() && guideline > 0.0)
+            {
+                return Err((
+                    format!("{prefix}.gain.k0.guideline"),
+                    "guideline must be finite and > 0".into(),
+                ));
+            }
+            // Build once with a valid k0 and the first feasible x0 to check the rules.
+            let x0 = initial
+                .iter()
+                .find(|x| x[0].abs() < ppf.rho0())
+                .copied()
+                .unwrap_or([0.0, 0.0]);
+            let probe = ScenarioParts {
+                ppf,
+                d_max,
+                order,
+                g_min,
+            };
+            probe.law(spec, x0).map_err(|e| {
+                let (k, m) = cfg_err(e, &prefix);
+                let k = k
+                    .replace(&format!("{prefix}.k0"), &format!("{prefix}.gain.k0"))
+                    .replace(&format!("{prefix}.k1"), &format!("{prefix}.gain.k1"))
+                    .replace(&format!("{prefix}.gamma"), &format!("{prefix}.gain.gamma"))
+                    .replace(&format!("{prefix}.eps0"), &format!("{prefix}.gain.eps0"))
+                    .replace(&format!("{prefix}.eps"), &format!("{prefix}.gain.eps"))
+                    .replace(&format!("{prefix}.inner"), &format!("{prefix}.gain.inner"));
+                (k, m)
+            })?;
+            controllers.push(ControllerDef {
+                key: key.clone(),
+                label: spec.label.clone().unwrap_or_else(|| key.clone()),
+                spec: spec.clone(),
+            });
+        }
+        Ok(Self {
+            name: file.name,
+            description: file.description,
+            initial_written: file.initial,
+            g_min,
+            plant,
+            initial,
+            disturbance,
+            d_max,
+            ppf,
+            sim,
+            controllers,
+        })
+    }
+
+    /// The plant order.
+    pub fn order(&self) -> Order {
+        self.plant.order()
+    }
+
+    fn parts(&self) -> ScenarioParts {
+        ScenarioParts {
+            ppf: self.ppf,
+            d_max: self.d_max,
+            order: self.order(),
+            g_min: self.g_min,
+        }
+    }
+
+    /// Whether x0 is inside the envelope at t = 0.
+    pub fn feasible(&self, x0: &State) -> bool {
+        x0[0].abs() < self.ppf.rho0()
+    }
+
+    /// k0 for controller `spec` from initial state x0 (resolving the guideline).
+    pub fn k0(&self, spec: &ControllerSpec, x0: State) -> f64 {
+        self.parts().k0(spec, x0)
+    }
+
+    /// Builds controller `spec` for a run from x0.
+    pub fn law(
+        &self,
+        spec: &ControllerSpec,
+        x0: State,
+    ) -> Result<Law<f64, ExpPpf<f64>>, ConfigError> {
+        self.parts().law(spec, x0)
+    }
+
+    /// Runs controller `def` from x0, feeding `rec`; returns why it ended.
+    pub fn run_into<R: Recorder>(
+        &self,
+        def: &ControllerDef,
+        x0: State,
+        rec: &mut R,
+    ) -> Result<Stop, ConfigError> {
+        let law = self.law(&def.spec, x0)?;
+        Ok(self.simulate(&law, &self.disturbance, x0, rec))
+    }
+
+    /// Simulates `law` on this scenario's plant and horizon with disturbance `signal`.
+    /// The plant and a sine disturbance are resolved to their concrete types before
+    /// the loop (static dispatch in the hot loop, the same results as dynamic).
+    pub fn simulate<C: Controller<f64>, R: Recorder>(
+        &self,
+        law: &C,
+        signal: &Signal,
+        x0: State,
+        rec: &mut R,
+    ) -> Stop {
+        let sim = &self.sim;
+        match &self.plant {
+            BuiltPlant::Oscillator(p) => simulate_signal_into(p, law, signal, x0, sim, rec),
+            BuiltPlant::Integrator(p) => simulate_signal_into(p, law, signal, x0, sim, rec),
+            BuiltPlant::Expr(p) => simulate_signal_into(p.as_ref(), law, signal, x0, sim, rec),
+        }
+    }
+
+    /// Runs controller `def` from x0 and returns its trace, metrics and stop reason.
+    pub fn run(&self, def: &ControllerDef, x0: State) -> Result<RunResult, ConfigError> {
+        let mut trace = Trace::default();
+        let stop = self.run_into(def, x0, &mut trace)?;
+        let m = metrics(&trace, def.spec.gain.eps);
+        Ok(RunResult {
+            trace,
+            metrics: m,
+            stop,
+        })
+    }
+
+    /// The controller with this key.
+    pub fn controller(&self, key: &str) -> Option<&ControllerDef> {
+        self.controllers.iter().find(|c| c.key == key)
+    }
+}
+
+/// A run's trace, metrics and stop reason.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// The trace.
+    pub trace: Trace,
+    /// Its metrics.
+    pub metrics: Metrics,
+    /// Why it ended.
+    pub stop: Stop,
+}
+
+#[derive(Clone, Copy)]
+struct ScenarioParts {
+    ppf: ExpPpf<f64>,
+    d_max: f64,
+    order: Order,
+    g_min: f64,
+}
+
+impl ScenarioParts {
+    fn k0(&self, spec: &ControllerSpec, x0: State) -> f64 {
+        match spec.gain.k0 {
+            K0Spec::Value(v) => v,
+            K0Spec::Guideline { guideline } => {
+                let dbar = match self.order {
+                    Order::First => {
+                        let xi0 = xi_from_x(x0[0], self.ppf.rho0())
+                            .map(f64::abs)
+                            .unwrap_or(0.0);
+                        dbar_xi(xi0, self.d_max, self.ppf.rho_inf())
+                    }
+                    Order::Second => self.d_max,
+                };
+                guideline * dbar
+            }
+        }
+    }
+
+    fn law(&self, spec: &ControllerSpec, x0: State) -> Result<Law<f64, ExpPpf<f64>>, ConfigError> {
+        let g = &spec.gain;
+        let inner = g.inner;
+        let gain = HybridGainConfig {
+            k0: self.k0(spec, x0),
+            k1: g.k1,
+            gamma: g.gamma,
+            eps0: g.eps0,
+            eps: g.eps,
+            inner,
+        };
+        let mut lc = LawConfig::new(gain)
+            .with_sign(spec.sign)
+            .with_u_max(spec.u_max);
+        lc.g_min = self.g_min;
+        Law::new(spec.law, self.ppf, spec.c.unwrap_or(1.0), lc)
+    }
+}

@@ -1,0 +1,296 @@
+//! Scenario files: one experiment (plant, disturbance, PPF, horizon, controllers) as
+//! TOML, parsed with `deny_unknown_fields`, validated into a [`Scenario`] whose
+//! invariants hold. Errors name the key path and the line.
+
+use indexmap::IndexMap;
+use ppsmc_core::prelude::*;
+use ppsmc_sim::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+mod build;
+pub mod expr;
+mod locate;
+
+pub use build::{BuiltPlant, ControllerDef, RunResult, Scenario};
+pub use locate::{line_of, line_of_parts, locate_error, path_at};
+
+/// The scenarios that ship with the tool (the same files as `scenarios/`).
+pub const BUILTIN: &[(&str, &str)] = &[
+    (
+        "paper-first-order",
+        include_str!("../../../../scenarios/paper-first-order.toml"),
+    ),
+    (
+        "paper-second-order",
+        include_str!("../../../../scenarios/paper-second-order.toml"),
+    ),
+    (
+        "paper-second-order-certified",
+        include_str!("../../../../scenarios/paper-second-order-certified.toml"),
+    ),
+];
+
+/// A scenario file as written by the user.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Scenario name.
+    pub name: String,
+    /// What the scenario is.
+    #[serde(default)]
+    pub description: String,
+    /// Keep initial conditions outside the envelope (reported, not simulated) instead
+    /// of rejecting the file; the paper's first-order scenario needs it.
+    #[serde(default)]
+    pub allow_infeasible_initial: bool,
+    /// The plant.
+    pub plant: PlantSpec,
+    /// Initial conditions, one run each: `[[x0]]` (first order) or `[[e1, e2]]`.
+    pub initial: Vec<Vec<f64>>,
+    /// The disturbance.
+    pub disturbance: SignalSpec,
+    /// The performance function (`eq:rho`).
+    pub ppf: ExpPpfConfig<f64>,
+    /// Horizon and method.
+    #[serde(default)]
+    pub sim: SimConfig,
+    /// The controllers, compared on the same plant and disturbance.
+    pub controllers: IndexMap<String, ControllerSpec>,
+}
+
+/// The plant.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PlantSpec {
+    /// The paper's first-order plant x' = u + d.
+    Integrator,
+    /// The paper's oscillator e2' = -2 zeta wn e2 - wn^2 e1 + u + d.
+    Oscillator {
+        /// Natural frequency, rad/s.
+        wn: f64,
+        /// Damping ratio.
+        zeta: f64,
+    },
+    /// x' = f(x, t) + g(x, t) u + d with f, g expressions in `x` and `t`.
+    FirstOrder {
+        /// f(x, t).
+        f: String,
+        /// g(x, t) (default "1").
+        #[serde(default = "one")]
+        g: String,
+        /// Named constants usable in f and g.
+        #[serde(default)]
+        params: IndexMap<String, f64>,
+        /// Tolerance on the input gain: a run stops (`input_gain_too_small`) at the
+        /// first step where |g| < g_min (default 1e-6).
+        #[serde(default = "default_g_min")]
+        g_min: f64,
+    },
+    /// e1' = e2, e2' = f(e1, e2, t) + g(e1, e2, t) u + d, expressions in `e1`, `e2`, `t`.
+    SecondOrder {
+        /// f(e1, e2, t).
+        f: String,
+        /// g(e1, e2, t) (default "1").
+        #[serde(default = "one")]
+        g: String,
+        /// Named constants usable in f and g.
+        #[serde(default)]
+        params: IndexMap<String, f64>,
+        /// Tolerance on the input gain: a run stops (`input_gain_too_small`) at the
+        /// first step where |g| < g_min (default 1e-6).
+        #[serde(default = "default_g_min")]
+        g_min: f64,
+    },
+}
+
+fn one() -> String {
+    "1".into()
+}
+
+fn default_g_min() -> f64 {
+    1e-6
+}
+
+/// |g| tolerance of the built-in plants (whose g is 1): the core's default.
+const BUILTIN_G_MIN: f64 = 1e-9;
+
+impl PlantSpec {
+    /// The |g| tolerance below which a run stops (`plant.g_min`; 1e-9 for the built-in
+    /// plants, whose g is 1).
+    pub fn g_min(&self) -> f64 {
+        match self {
+            PlantSpec::FirstOrder { g_min, .. } | PlantSpec::SecondOrder { g_min, .. } => *g_min,
+            PlantSpec::Integrator | PlantSpec::Oscillator { .. } => BUILTIN_G_MIN,
+        }
+    }
+}
+
+/// A disturbance signal.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SignalSpec {
+    /// amplitude sin(omega t + phase).
+    Sine {
+        /// Amplitude.
+        amplitude: f64,
+        /// rad/s.
+        omega: f64,
+        /// rad (default 0).
+        #[serde(default)]
+        phase: f64,
+    },
+    /// A constant.
+    Constant {
+        /// The value.
+        value: f64,
+    },
+    /// `before` until t0, then `after`.
+    Step {
+        /// s.
+        t0: f64,
+        /// Value before t0 (default 0).
+        #[serde(default)]
+        before: f64,
+        /// Value from t0.
+        after: f64,
+    },
+    /// Seeded random, bounded by `bound`, knots every `tau` s.
+    Random {
+        /// |d| <= bound.
+        bound: f64,
+        /// Knot spacing, s (default 0.05).
+        #[serde(default = "default_tau")]
+        tau: f64,
+        /// Seed (default 0).
+        #[serde(default)]
+        seed: u64,
+    },
+    /// Sum of parts.
+    Sum {
+        /// The parts.
+        parts: Vec<SignalSpec>,
+    },
+    /// No disturbance.
+    None,
+}
+
+fn default_tau() -> f64 {
+    0.05
+}
+/// One controller.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// first_order_ppf, ppf_as_written, non_ppf or ppf_barrier.
+    pub law: LawKind,
+    /// Label for tables and legends (default: the controller's key).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// Surface slope c (second-order laws).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c: Option<f64>,
+    /// The hybrid gain.
+    pub gain: GainSpec,
+    /// Sign function (default hard).
+    #[serde(default)]
+    pub sign: SignFn<f64>,
+    /// Actuator limit |u| <= u_max (default none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_max: Option<f64>,
+}
+
+/// The hybrid gain (`eq: Ghyb`).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GainSpec {
+    /// k0: a number, or `{ guideline = m }` for k0 = m dbar (first order:
+    /// dbar_xi(xi0), `eq:k0_outer_guideline`; second order: d_max).
+    pub k0: K0Spec,
+    /// k1 >= 0.
+    pub k1: f64,
+    /// 0 < gamma < 1.
+    pub gamma: f64,
+    /// eps0 > 0.
+    pub eps0: f64,
+    /// 0 < eps <= eps0.
+    pub eps: f64,
+    /// The inner law.
+    pub inner: InnerLaw<f64>,
+}
+
+/// k0 as a number or from the guideline.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[serde(untagged, expecting = "a number, or { guideline = m } for k0 = m dbar")]
+pub enum K0Spec {
+    /// A number.
+    Value(f64),
+    /// k0 = guideline * dbar.
+    Guideline {
+        /// The factor m > 1 in k0 = m dbar.
+        guideline: f64,
+    },
+}
+
+/// A scenario error: the key path, the line where known, and what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{source_name}{}: {}{message}", line.map(|l| format!(":{l}")).unwrap_or_default(), key.as_ref().map(|k| format!("key `{k}`: ")).unwrap_or_default())]
+pub struct ScenarioError {
+    /// File name or scenario name.
+    pub source_name: String,
+    /// The key path, e.g. `controllers.ppf.gain.gamma`.
+    pub key: Option<String>,
+    /// 1-based line.
+    pub line: Option<usize>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl ScenarioFile {
+    /// Parses TOML text; `source_name` is used in errors.
+    pub fn parse(text: &str, source_name: &str) -> Result<Self, ScenarioError> {
+        toml::from_str(text).map_err(|e| {
+            let (key, line) = locate_error(text, &e);
+            ScenarioError {
+                source_name: source_name.into(),
+                key,
+                line,
+                message: e.message().trim().to_string(),
+            }
+        })
+    }
+}
+
+/// The text of a built-in scenario (by name) or of a scenario file (by path).
+pub fn read_text(name_or_path: &str) -> Result<String, ScenarioError> {
+    if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
+        return Ok((*text).to_string());
+    }
+    std::fs::read_to_string(Path::new(name_or_path)).map_err(|e| ScenarioError {
+        source_name: name_or_path.into(),
+        key: None,
+        line: None,
+        message: format!(
+            "cannot read scenario file ({e}); built-in scenarios are: {}",
+            BUILTIN
+                .iter()
+                .map(|(n, _)| *n)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    })
+}
+
+/// Loads a scenario by built-in name or file path and validates it.
+pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
+    Scenario::from_text(&read_text(name_or_path)?, name_or_path)
+}
+
+/// [`load`], also returning the file as parsed (for tools that write a scenario file
+/// derived from it, such as `tune`).
+pub fn load_with_file(name_or_path: &str) -> Result<(ScenarioFile, Scenario), ScenarioError> {
+    let text = read_text(name_or_path)?;
+    let file = ScenarioFile::parse(&text, name_or_path)?;
+    let scn = Scenario::from_file(file.clone(), Some(&text), name_or_path)?;
+    Ok((file, scn))
+}
