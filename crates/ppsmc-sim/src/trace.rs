@@ -65,6 +65,11 @@ impl Exit {
 }
 
 /// Something that takes the rows of a run in time order.
+///
+/// The end of a run cannot be dropped by accident: [`exit`](Self::exit) and
+/// [`stopped`](Self::stopped) have no default, so every recorder says what it does with
+/// the exit sample and the stop. Extend a recorder by composition: the pair `(A, B)`
+/// feeds both (e.g. `(MetricsAcc, MyProbe)`), so the metrics always see every sample.
 pub trait Recorder {
     /// Takes one row.
     fn record(&mut self, row: &Row);
@@ -73,10 +78,10 @@ pub trait Recorder {
     /// Told the sample at which the state left the envelope, after the last row and
     /// before [`stopped`](Self::stopped). Recorders that keep the last row record
     /// [`Exit::row`], so that the run's metrics count its last step (J_peak >= 1,
-    /// J_viol > 0, a violation interval, u^2 over the step); the default does nothing.
-    fn exit(&mut self, _exit: &Exit) {}
-    /// Told why a run ended early, after its last row (the default does nothing).
-    fn stopped(&mut self, _stop: &crate::simulate::Stop) {}
+    /// J_viol > 0, a violation interval, u^2 over the step).
+    fn exit(&mut self, exit: &Exit);
+    /// Told why a run ended early, after its last row.
+    fn stopped(&mut self, stop: &crate::simulate::Stop);
 }
 
 impl<A: Recorder, B: Recorder> Recorder for (A, B) {
@@ -122,6 +127,8 @@ pub struct Discard;
 impl Recorder for Discard {
     #[inline]
     fn record(&mut self, _row: &Row) {}
+    fn exit(&mut self, _exit: &Exit) {}
+    fn stopped(&mut self, _stop: &crate::simulate::Stop) {}
 }
 
 /// A whole run as flat columns, one entry per grid point.
@@ -272,6 +279,8 @@ impl Recorder for Trace {
             self.record(&exit.row(&last));
         }
     }
+    /// The stop is the run's result, not a column: nothing to store.
+    fn stopped(&mut self, _stop: &crate::simulate::Stop) {}
     fn reserve(&mut self, n: usize) {
         self.t.reserve(n);
         self.e1.reserve(n);

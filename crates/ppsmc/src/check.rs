@@ -884,9 +884,9 @@ fn u_bound(scn: &Scenario, d: &Design, cert: &Certificate) -> (f64, bool) {
     (best, sampled)
 }
 
-/// Records what `check` compares with the bounds, next to the Table I metrics.
+/// What `check` compares with the bounds, recorded beside the Table I metrics as the
+/// pair `(MetricsAcc, Probe)`, so the metrics see the exit sample and the stop.
 struct Probe {
-    acc: MetricsAcc,
     eps0: f64,
     eps: f64,
     r_target: f64,
@@ -900,7 +900,6 @@ struct Probe {
 
 impl Recorder for Probe {
     fn record(&mut self, r: &Row) {
-        self.acc.record(r);
         let a = r.s.abs();
         if self.t_eps0.is_none() && a <= self.eps0 {
             self.t_eps0 = Some(r.t);
@@ -917,6 +916,9 @@ impl Recorder for Probe {
         }
         self.peak_u_unsat = self.peak_u_unsat.max(r.u_unsat.abs());
     }
+    /// The exit sample has no s, xi or unsaturated command: nothing to compare.
+    fn exit(&mut self, _exit: &Exit) {}
+    fn stopped(&mut self, _stop: &Stop) {}
 }
 
 /// The initial condition as written in the file (one value for a first-order plant).
@@ -1349,22 +1351,25 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
             let r_in = d.residual(dbar_in).unwrap_or(eps).min(eps);
             let floor = scn.sim.dt * (d.h_sup(eps) + dbar_in);
             let r_target = r_in.max(floor);
-            let mut probe = Probe {
-                acc: MetricsAcc::new(eps),
-                eps0: cfg.eps0,
-                eps,
-                r_target,
-                t_eps0: None,
-                t_eps: None,
-                t_res: None,
-                max_s: 0.0,
-                max_xi: None,
-                peak_u_unsat: 0.0,
-            };
+            let mut probe = (
+                MetricsAcc::new(eps),
+                Probe {
+                    eps0: cfg.eps0,
+                    eps,
+                    r_target,
+                    t_eps0: None,
+                    t_eps: None,
+                    t_res: None,
+                    max_s: 0.0,
+                    max_xi: None,
+                    peak_u_unsat: 0.0,
+                },
+            );
             let stop = scn
                 .run_into(def, *x0, &mut probe)
                 .with_context(|| format!("simulating controller `{}`", def.key))?;
-            let m = probe.acc.clone().finish();
+            let (acc, probe) = probe;
+            let m = acc.finish();
             let stop_ratio = match stop {
                 Stop::EnvelopeLeft { ratio, .. } => ratio,
                 _ => 0.0,

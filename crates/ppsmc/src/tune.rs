@@ -311,27 +311,20 @@ pub fn robustness_spec(
                     format!("random |d| <= {d_max}, tau = {tau:.4} s, seed {s}"),
                 )
             };
-            let mut m = Lean::default();
+            let mut acc = MetricsAcc::new(spec.gain.eps);
             let stop = match scn.law(spec, x0) {
-                Ok(law) => scn.simulate(&law, &dist, x0, &mut m),
+                Ok(law) => scn.simulate(&law, &dist, x0, &mut acc),
                 Err(_) => Stop::NonFinite { t: 0.0 },
             };
-            let ratio = match stop {
-                Stop::EnvelopeLeft { ratio, .. } => ratio,
-                _ => 0.0,
-            };
+            let m = acc.finish();
             RobustRun {
                 index: i,
                 x0,
                 disturbance: name,
-                j_peak: m.j_peak.max(ratio),
+                j_peak: m.j_peak,
                 j_viol: m.j_viol,
                 peak_u: m.peak_u,
-                saturated_fraction: if m.n > 0 {
-                    m.n_sat as f64 / m.n as f64
-                } else {
-                    0.0
-                },
+                saturated_fraction: m.saturated_fraction,
                 completed: stop.completed(),
                 stop: stop.describe(),
             }
@@ -374,34 +367,6 @@ pub fn robustness_spec(
         0.0
     };
     rep
-}
-
-/// The few metrics a robustness run needs (J_peak, J_viol by the trapezoid rule as in
-/// `MetricsAcc`, peak |u|, saturated steps), cheaper than the full accumulator.
-#[derive(Debug, Default)]
-struct Lean {
-    j_peak: f64,
-    j_viol: f64,
-    peak_u: f64,
-    n: u64,
-    n_sat: u64,
-    prev: Option<(f64, f64)>,
-}
-
-impl Recorder for Lean {
-    #[inline]
-    fn record(&mut self, r: &Row) {
-        let a = r.e1.abs();
-        self.j_peak = self.j_peak.max(a / r.rho);
-        self.peak_u = self.peak_u.max(r.u.abs());
-        self.n += 1;
-        self.n_sat += u64::from(r.saturated);
-        let excess = (a - r.rho).max(0.0);
-        if let Some((t, e)) = self.prev {
-            self.j_viol += 0.5 * (r.t - t) * (e + excess);
-        }
-        self.prev = Some((r.t, excess));
-    }
 }
 
 impl RobustRun {
