@@ -7,6 +7,7 @@
 //! `ppsmc-engine` -> `ppsmc-sim` -> `ppsmc-core`. See `docs/architecture.md`.
 
 pub mod error;
+pub mod output;
 pub mod scenario;
 
 pub use error::Error;

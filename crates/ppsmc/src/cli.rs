@@ -133,11 +133,13 @@ pub struct Failure {
 impl<E: Into<anyhow::Error>> From<E> for Failure {
     fn from(e: E) -> Self {
         let error = e.into();
-        let code = if error.downcast_ref::<scenario::ScenarioError>().is_some() {
-            2
-        } else {
-            1
-        };
+        // The one mapping from typed errors to exit codes: invalid input is 2.
+        let input = error.chain().any(|c| {
+            c.downcast_ref::<scenario::ScenarioError>().is_some()
+                || c.downcast_ref::<ppsmc_engine::Error>()
+                    .is_some_and(ppsmc_engine::Error::is_input)
+        });
+        let code = if input { 2 } else { 1 };
         Self { code, error }
     }
 }
