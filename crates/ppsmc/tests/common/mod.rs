@@ -35,3 +35,13 @@ macro_rules! paper_ppf_controller {
         )
     };
 }
+
+/// Asserts that a command exited 0, showing its stderr otherwise.
+pub fn succeeded(o: &std::process::Output) {
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
