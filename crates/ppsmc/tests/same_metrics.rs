@@ -55,7 +55,7 @@ const SWEEP: &str = r#"name = "one"
 base = "base.toml"
 controller = "ppf"
 [grid]
-"sim.dt" = [0.001]  # the base's own value: one run of the base
+"ppf.lambda" = [1.4]  # the base's own value: one run of the base
 "#;
 
 fn json(bytes: &[u8]) -> Value {
