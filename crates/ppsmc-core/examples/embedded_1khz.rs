@@ -1,4 +1,5 @@
-//! The second-order PPF-aware law (`eq:u_law sos`, as written) as firmware would run it:
+//! The barrier-surface PPF-aware law (s = e2 + c xi, the design `ppsmc tune` found for the
+//! paper's plant: `scenarios/paper-second-order-certified.toml`) as firmware would run it:
 //! f32, a fixed 1 kHz rate, measurements read from a fixed-size ring buffer (as a DMA or
 //! an ADC interrupt would fill it), no allocation and no panicking path.
 //!
@@ -17,17 +18,21 @@
 //!
 //! The compiled tick can be inspected too: `Task::on_tick` is `#[inline(never)]`, and
 //! `objdump -d -C target/release/examples/embedded_1khz | awk '/Task::on_tick.*>:$/,/^$/'`
-//! shows calls to `expf`, `powf` and `tanhf` only (the law step is inlined), none to
+//! shows calls to `expf`, `powf`, `tanhf` and statrs's `erf_inv`/`erfc_inv` only (the
+//! law step is inlined; the inverse erf computes in f64 and calls only `log`), none to
 //! `core::panicking`.
 //!
-//! The step costs, per call, for the paper's settings (exponential PPF, Gaussian inner
-//! gain, smoothed sign, saturation): one `expf` for rho(t) and rho'(t); in the tube
-//! |s| <= eps a degree-4 polynomial for G_in's e^{-s^2/2} while s^2/2 < 1/1024 (always
-//! for eps <= 0.044, as here; one `expf` beyond), outside it one `powf` for G_out; four
-//! divisions
-//! (e1/rho, c/rho, the smoothed sign, the division by g) and about fifteen additions,
-//! multiplications and comparisons (the finiteness checks of the inputs included).
-//! The firmware's own model f(e1, e2) = -2 zeta wn e2 - wn^2 e1 adds four more.
+//! The step costs, per call, for these settings (exponential PPF, Gaussian inner gain,
+//! smoothed sign, saturation): one `expf` for rho(t) and rho'(t); xi = erfinv(e1/rho)
+//! through a rational inverse erfc (one `logf`, one `sqrtf`) and one `expf` for
+//! chi = dxi/d(e1/rho) (statrs's inverse erf, in f64); in the tube |s| <= eps a degree-4 polynomial for G_in's
+//! e^{-s^2/2} while s^2/2 < 1/1024 (always for eps <= 0.044, as here; one `expf` beyond),
+//! outside it one `powf` for G_out; a few divisions (e1/rho, the smoothed sign, the
+//! division by g) and a few dozen additions, multiplications and comparisons (the
+//! finiteness checks of the inputs included). The firmware's own model
+//! f(e1, e2) = -2 zeta wn e2 - wn^2 e1 adds four more. (The paper's as-written law,
+//! `PpfAsWritten`, is cheaper but leaves the envelope with the paper's c = 0.8: J_peak
+//! 1.304 in `ppsmc reproduce`.)
 
 use ppsmc_core::prelude::*;
 
@@ -94,7 +99,7 @@ mod firmware {
 
     /// The controller task: the law, the known plant model and the tick counter.
     pub struct Task {
-        law: PpfAsWritten<f32, ExpPpf<f32>>,
+        law: PpfBarrier<f32, ExpPpf<f32>>,
         model: Oscillator<f32>,
         state: LawState<f32>,
         tick: u32,
@@ -103,9 +108,10 @@ mod firmware {
     }
 
     impl Task {
-        /// The paper's second-order law: PPF (2.5, 0.35, 1.4), c = 0.8, k0 = 0.8,
-        /// k1 = 1.6, gamma = 0.7, eps0 = 0.3, eps = 0.01, Gaussian Lambda = 0.9, smoothed
-        /// sign delta = 0.01, u_max = 6.097, for the oscillator wn = 2, zeta = 0.15.
+        /// The tuned barrier design for the paper's plant: PPF (2.5, 0.35, 1.4),
+        /// c = 4.468, k0 = 1.1814, k1 = 6.0234, gamma = 0.7, eps0 = 0.3, eps = 0.0035885,
+        /// Gaussian Lambda = 10.802, smoothed sign delta = 0.01, u_max = 6.097 (the
+        /// paper's matched peak), for the oscillator wn = 2, zeta = 0.15.
         /// Built once at start-up; a configuration error is returned, not panicked.
         pub fn paper() -> Result<Self, ConfigError> {
             let ppf = ExpPpf::new(ExpPpfConfig {
@@ -114,18 +120,18 @@ mod firmware {
                 lambda: 1.4,
             })?;
             let gain = HybridGainConfig {
-                k0: 0.8,
-                k1: 1.6,
+                k0: 1.1814,
+                k1: 6.0234,
                 gamma: 0.7,
                 eps0: 0.3,
-                eps: 0.01,
-                inner: InnerLaw::Gaussian { lambda: 0.9 },
+                eps: 0.0035885,
+                inner: InnerLaw::Gaussian { lambda: 10.802 },
             };
             let lc = LawConfig::new(gain)
                 .with_sign(SignFn::Smooth { delta: 0.01 })
                 .with_u_max(Some(6.097));
             Ok(Self {
-                law: PpfAsWritten::new(ppf, 0.8, lc)?,
+                law: PpfBarrier::new(ppf, 4.468, lc)?,
                 model: Oscillator::new(2.0, 0.15)?,
                 state: LawState::default(),
                 tick: 0,
@@ -204,7 +210,7 @@ fn main() -> Result<(), ConfigError> {
     }
     tick_ns.sort_unstable();
     let q = |p: f64| tick_ns[((tick_ns.len() - 1) as f64 * p) as usize];
-    println!("second-order PPF-aware law, f32, 1 kHz, 10 s (10^4 ticks), ring of 8 samples");
+    println!("barrier-surface PPF-aware law (tuned), f32, 1 kHz, 10 s (10^4 ticks), ring of 8 samples");
     println!(
         "  J_u = {j_u:.3}  J_peak = {j_peak:.3}  peak |u| = {peak_u:.3}  tube entry = {:?} s  faults = {}",
         task.tube_entry(),
