@@ -24,8 +24,8 @@
 //!
 //! The step costs, per call, for these settings (exponential PPF, Gaussian inner gain,
 //! smoothed sign, saturation): one `expf` for rho(t) and rho'(t); xi = erfinv(e1/rho)
-//! through a rational inverse erfc (one `logf`, one `sqrtf`) and one `expf` for
-//! chi = dxi/d(e1/rho) (statrs's inverse erf, in f64); in the tube |s| <= eps a degree-4 polynomial for G_in's
+//! through statrs's rational inverse erf (in f64: one `log`, one `sqrt`) and one `expf`
+//! for chi = dxi/d(e1/rho); in the tube |s| <= eps a degree-4 polynomial for G_in's
 //! e^{-s^2/2} while s^2/2 < 1/1024 (always for eps <= 0.044, as here; one `expf` beyond),
 //! outside it one `powf` for G_out; a few divisions (e1/rho, the smoothed sign, the
 //! division by g) and a few dozen additions, multiplications and comparisons (the
@@ -210,7 +210,9 @@ fn main() -> Result<(), ConfigError> {
     }
     tick_ns.sort_unstable();
     let q = |p: f64| tick_ns[((tick_ns.len() - 1) as f64 * p) as usize];
-    println!("barrier-surface PPF-aware law (tuned), f32, 1 kHz, 10 s (10^4 ticks), ring of 8 samples");
+    println!(
+        "barrier-surface PPF-aware law (tuned), f32, 1 kHz, 10 s (10^4 ticks), ring of 8 samples"
+    );
     println!(
         "  J_u = {j_u:.3}  J_peak = {j_peak:.3}  peak |u| = {peak_u:.3}  tube entry = {:?} s  faults = {}",
         task.tube_entry(),

@@ -87,7 +87,13 @@ fn same_metrics(scenario: &str) {
     std::fs::write(dir.path().join("sweep.toml"), SWEEP).expect("write");
 
     let out = dir.path().join("run");
-    let o = bin().arg("run").arg(&base).arg("--out").arg(&out).output().unwrap();
+    let o = bin()
+        .arg("run")
+        .arg(&base)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     succeeded(&o);
     let file = json(&std::fs::read(out.join("metrics.json")).unwrap());
     let run = &file["controllers"]["ppf"];
@@ -95,7 +101,12 @@ fn same_metrics(scenario: &str) {
     assert!(num(run, "J_viol") > 0.0, "the exit sample counts: {run}");
     assert!(num(run, "J_peak") > 1.0, "{run}");
 
-    let o = bin().arg("check").arg(&base).arg("--json").output().unwrap();
+    let o = bin()
+        .arg("check")
+        .arg(&base)
+        .arg("--json")
+        .output()
+        .unwrap();
     let check = json(&o.stdout);
     let chk = &check["runs"][0];
     for key in ["J_u", "J_peak", "J_viol", "IAE", "peak_u"] {
