@@ -262,16 +262,22 @@ impl ScenarioFile {
 }
 
 /// The text of a built-in scenario (by name) or of a scenario file (by path).
+///
+/// A built-in name is the copy compiled into this build; when the current folder holds
+/// an edited `scenarios/NAME.toml`, [`builtin_shadow`] says so (the commands warn).
 pub fn read_text(name_or_path: &str) -> Result<String, ScenarioError> {
-    if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
-        return Ok((*text).to_string());
+    if let Some(text) = builtin(name_or_path) {
+        return Ok(text.to_string());
     }
     std::fs::read_to_string(Path::new(name_or_path)).map_err(|e| ScenarioError {
         source_name: name_or_path.into(),
         key: None,
         line: None,
         message: format!(
-            "cannot read scenario file ({e}); built-in scenarios are: {}",
+            "cannot read scenario file ({e}); {}built-in scenarios are: {}",
+            did_you_mean(name_or_path, BUILTIN.iter().map(|(n, _)| *n))
+                .map(|n| format!("did you mean `{n}`? "))
+                .unwrap_or_default(),
             BUILTIN
                 .iter()
                 .map(|(n, _)| *n)
@@ -279,6 +285,45 @@ pub fn read_text(name_or_path: &str) -> Result<String, ScenarioError> {
                 .join(", ")
         ),
     })
+}
+
+/// The compiled-in text of built-in scenario `name`.
+pub fn builtin(name: &str) -> Option<&'static str> {
+    BUILTIN.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+/// When `name` is a built-in scenario and the current folder has a
+/// `scenarios/NAME.toml` whose text differs from the compiled-in copy (the shipped file
+/// was edited after this build), that file's path: a built-in name never reads it, so
+/// the caller should say so.
+pub fn builtin_shadow(name: &str) -> Option<std::path::PathBuf> {
+    builtin_shadow_in(Path::new(""), name)
+}
+
+/// [`builtin_shadow`] for the folder `dir` instead of the current one.
+pub fn builtin_shadow_in(dir: &Path, name: &str) -> Option<std::path::PathBuf> {
+    let text = builtin(name)?;
+    let path = dir.join("scenarios").join(format!("{name}.toml"));
+    let on_disk = std::fs::read_to_string(&path).ok()?;
+    (on_disk != text).then_some(path)
+}
+
+/// The candidate closest to `word` (Jaro-Winkler similarity above 0.8), for "did you
+/// mean" hints on misspelled names.
+pub fn did_you_mean<'a>(
+    word: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
+    let stem = Path::new(word)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or(word);
+    candidates
+        .into_iter()
+        .map(|c| (strsim::jaro_winkler(stem, c), c))
+        .filter(|(score, _)| *score > 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, c)| c)
 }
 
 /// Loads a scenario by built-in name or file path and validates it.

@@ -1,0 +1,73 @@
+//! Built-in scenario names: "did you mean" hints, and the warning case of a shipped file
+//! edited after the build.
+
+use ppsmc_engine::scenario::{self, BUILTIN};
+
+fn names() -> impl Iterator<Item = &'static str> {
+    BUILTIN.iter().map(|(n, _)| *n)
+}
+
+#[test]
+fn misspelled_builtin_names_get_the_closest_name() {
+    for (typo, want) in [
+        ("paper-second-ordr", "paper-second-order"),
+        ("paper-first", "paper-first-order"),
+        (
+            "papr-second-order-certified",
+            "paper-second-order-certified",
+        ),
+        ("scenarios/paper-second-order.tml", "paper-second-order"),
+    ] {
+        assert_eq!(scenario::did_you_mean(typo, names()), Some(want), "{typo}");
+    }
+    assert_eq!(scenario::did_you_mean("pendulum.toml", names()), None);
+    let Err(e) = scenario::read_text("paper-secnd-order") else {
+        panic!("a misspelled name loads");
+    };
+    assert!(
+        e.message.contains("did you mean `paper-second-order`?"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_edited_shipped_file_is_reported_and_an_unedited_one_is_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let scn = dir.path().join("scenarios");
+    std::fs::create_dir(&scn).unwrap();
+    let name = "paper-second-order";
+    let text = scenario::builtin(name).unwrap();
+    assert_eq!(
+        scenario::builtin_shadow_in(dir.path(), name),
+        None,
+        "no file"
+    );
+    std::fs::write(scn.join(format!("{name}.toml")), text).unwrap();
+    assert_eq!(
+        scenario::builtin_shadow_in(dir.path(), name),
+        None,
+        "same text"
+    );
+    std::fs::write(
+        scn.join(format!("{name}.toml")),
+        text.replace("c = 0.8", "c = 3.1"),
+    )
+    .unwrap();
+    assert_eq!(
+        scenario::builtin_shadow_in(dir.path(), name),
+        Some(scn.join(format!("{name}.toml")))
+    );
+    assert_eq!(
+        scenario::builtin_shadow_in(dir.path(), "not-built-in"),
+        None
+    );
+}
+
+#[test]
+fn the_compiled_in_copies_are_the_shipped_files() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    for (name, text) in BUILTIN {
+        let file = std::fs::read_to_string(root.join(format!("scenarios/{name}.toml"))).unwrap();
+        assert_eq!(&file, text, "{name}");
+    }
+}
