@@ -6,6 +6,7 @@ use crate::error::{ConfigError, Constraint, Param, err, non_negative, positive};
 
 /// The inner-tube law G_in, used where |z| <= eps.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),
@@ -30,6 +31,7 @@ pub enum InnerLaw<T> {
 
 /// Parameters of the hybrid gain (`eq: Ghyb`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),

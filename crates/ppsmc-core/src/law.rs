@@ -490,21 +490,24 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfBarrier<T, P> {
     }
 }
 
-/// Which law a [`Law`] holds.
+/// Which law a [`Law`] holds (`law = ...` in scenario files).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),
     serde(rename_all = "snake_case")
 )]
 pub enum LawKind {
-    /// [`FirstOrderPpf`].
+    /// `first_order_ppf`: the first-order PPF-aware law (`eq: control law fos`) on
+    /// xi = erfinv(x/rho), [`FirstOrderPpf`]; needs a first-order plant.
     FirstOrderPpf,
-    /// [`PpfAsWritten`] (as written); `ppf_as_written` in scenario files.
+    /// `ppf_as_written`: the second-order PPF-aware law as the paper writes it
+    /// (`eq:u_law sos`, s = e2 + c e1/rho), [`PpfAsWritten`].
     PpfAsWritten,
-    /// [`NonPpf`] (non-PPF).
+    /// `non_ppf`: the non-PPF HG-FTSMC baseline (s = e2 + c e1), [`NonPpf`].
     NonPpf,
-    /// [`PpfBarrier`].
+    /// `ppf_barrier`: the barrier-surface PPF-aware law (s = e2 + c xi), [`PpfBarrier`].
     PpfBarrier,
 }
 

@@ -75,6 +75,7 @@ impl<T: Real> ExpPpf<T> {
 /// Parameters of the exponential performance function (`eq:rho`):
 /// rho(t) = (rho0 - rho_inf) e^{-lambda t} + rho_inf.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),

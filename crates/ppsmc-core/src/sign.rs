@@ -5,6 +5,7 @@ use crate::error::{ConfigError, Param, positive};
 
 /// A (possibly smoothed) sign function.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),

@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 /// Fixed-step integration method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
     /// Forward Euler (order 1), the paper's default.
@@ -88,6 +89,7 @@ pub enum SimError {
 
 /// The simulation horizon and method.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schemars", derive(schemars::JsonSchema))]
 #[serde(default, deny_unknown_fields)]
 pub struct SimConfig {
     /// Horizon T, s (default 10).

@@ -12,3 +12,4 @@ pub mod sweep;
 pub mod tune;
 
 pub use ppsmc_engine::scenario;
+pub mod reference;

@@ -32,10 +32,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
 ];
 
 /// A scenario file as written by the user.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioFile {
-    /// Scenario name.
+    /// Scenario name (names the default output folder `results/<name>`).
     pub name: String,
     /// What the scenario is.
     #[serde(default)]
@@ -46,7 +46,8 @@ pub struct ScenarioFile {
     pub allow_infeasible_initial: bool,
     /// The plant.
     pub plant: PlantSpec,
-    /// Initial conditions, one run each: `[[x0]]` (first order) or `[[e1, e2]]`.
+    /// Initial conditions, one run each: `[[x0]]` (first order) or `[[e1, e2]]`; finite,
+    /// at least one, |e1(0)| < rho0 unless `allow_infeasible_initial`.
     pub initial: Vec<Vec<f64>>,
     /// The disturbance.
     pub disturbance: SignalSpec,
@@ -55,26 +56,28 @@ pub struct ScenarioFile {
     /// Horizon and method.
     #[serde(default)]
     pub sim: SimConfig,
-    /// The controllers, compared on the same plant and disturbance.
+    /// The controllers (at least one), compared on the same plant and disturbance; the
+    /// key names the controller in outputs (`[controllers.NAME]`).
     pub controllers: IndexMap<String, ControllerSpec>,
 }
 
 /// The plant.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PlantSpec {
     /// The paper's first-order plant x' = u + d.
     Integrator,
     /// The paper's oscillator e2' = -2 zeta wn e2 - wn^2 e1 + u + d.
     Oscillator {
-        /// Natural frequency, rad/s.
+        /// Natural frequency wn > 0, rad/s.
         wn: f64,
-        /// Damping ratio.
+        /// Damping ratio zeta >= 0 (dimensionless).
         zeta: f64,
     },
     /// x' = f(x, t) + g(x, t) u + d with f, g expressions in `x` and `t`.
     FirstOrder {
-        /// f(x, t).
+        /// f(x, t): an expression (`+ - * / ^`, `sin cos tan exp ln sqrt abs ...`)
+        /// in `x`, `t` and the names in `params`.
         f: String,
         /// g(x, t) (default "1").
         #[serde(default = "one")]
@@ -89,7 +92,8 @@ pub enum PlantSpec {
     },
     /// e1' = e2, e2' = f(e1, e2, t) + g(e1, e2, t) u + d, expressions in `e1`, `e2`, `t`.
     SecondOrder {
-        /// f(e1, e2, t).
+        /// f(e1, e2, t): an expression (`+ - * / ^`, `sin cos tan exp ln sqrt abs ...`)
+        /// in `e1`, `e2`, `t` and the names in `params`.
         f: String,
         /// g(e1, e2, t) (default "1").
         #[serde(default = "one")]
@@ -127,27 +131,27 @@ impl PlantSpec {
 }
 
 /// A disturbance signal.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SignalSpec {
     /// amplitude sin(omega t + phase).
     Sine {
-        /// Amplitude.
+        /// Amplitude (the unit of d: that of x' or e2'); its absolute value is d_max.
         amplitude: f64,
-        /// rad/s.
+        /// Angular frequency, rad/s.
         omega: f64,
-        /// rad (default 0).
+        /// Phase, rad (default 0).
         #[serde(default)]
         phase: f64,
     },
     /// A constant.
     Constant {
-        /// The value.
+        /// The value (unit of d); |value| is d_max.
         value: f64,
     },
     /// `before` until t0, then `after`.
     Step {
-        /// s.
+        /// Switching time, s.
         t0: f64,
         /// Value before t0 (default 0).
         #[serde(default)]
@@ -157,18 +161,19 @@ pub enum SignalSpec {
     },
     /// Seeded random, bounded by `bound`, knots every `tau` s.
     Random {
-        /// |d| <= bound.
+        /// |d| <= bound (>= 0, unit of d).
         bound: f64,
-        /// Knot spacing, s (default 0.05).
+        /// Knot spacing tau > 0, s (default 0.05); values are joined linearly.
         #[serde(default = "default_tau")]
         tau: f64,
-        /// Seed (default 0).
+        /// Seed of the ChaCha8 generator (default 0): the same seed gives the same signal
+        /// on every machine.
         #[serde(default)]
         seed: u64,
     },
     /// Sum of parts.
     Sum {
-        /// The parts.
+        /// The parts, each a disturbance table; d_max is the sum of their bounds.
         parts: Vec<SignalSpec>,
     },
     /// No disturbance.
@@ -179,15 +184,16 @@ fn default_tau() -> f64 {
     0.05
 }
 /// One controller.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
-    /// first_order_ppf, ppf_as_written, non_ppf or ppf_barrier.
+    /// The law (see "Which law needs which plant").
     pub law: LawKind,
     /// Label for tables and legends (default: the controller's key).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub label: Option<String>,
-    /// Surface slope c (second-order laws).
+    /// Surface slope c > 0, 1/s: required by the second-order laws, refused by
+    /// `first_order_ppf`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub c: Option<f64>,
     /// The hybrid gain.
@@ -195,32 +201,32 @@ pub struct ControllerSpec {
     /// Sign function (default hard).
     #[serde(default)]
     pub sign: SignFn<f64>,
-    /// Actuator limit |u| <= u_max (default none).
+    /// Actuator limit |u| <= u_max, > 0, unit of u (default none: unsaturated).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub u_max: Option<f64>,
 }
 
 /// The hybrid gain (`eq: Ghyb`).
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct GainSpec {
     /// k0: a number, or `{ guideline = m }` for k0 = m dbar (first order:
     /// dbar_xi(xi0), `eq:k0_outer_guideline`; second order: d_max).
     pub k0: K0Spec,
-    /// k1 >= 0.
+    /// Saturating outer gain k1 >= 0.
     pub k1: f64,
-    /// 0 < gamma < 1.
+    /// Power 0 < gamma < 1 (outer law and mixed-power inner law).
     pub gamma: f64,
-    /// eps0 > 0.
+    /// Outer-law knee eps0 > 0 (unit of s).
     pub eps0: f64,
-    /// 0 < eps <= eps0.
+    /// Tube half-width 0 < eps <= eps0 (unit of s) between the inner and outer laws.
     pub eps: f64,
     /// The inner law.
     pub inner: InnerLaw<f64>,
 }
 
 /// k0 as a number or from the guideline.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
 #[serde(untagged, expecting = "a number, or { guideline = m } for k0 = m dbar")]
 pub enum K0Spec {
     /// A number.
@@ -338,4 +344,11 @@ pub fn load_with_file(name_or_path: &str) -> Result<(ScenarioFile, Scenario), Sc
     let file = ScenarioFile::parse(&text, name_or_path)?;
     let scn = Scenario::from_file(file.clone(), Some(&text), name_or_path)?;
     Ok((file, scn))
+}
+
+/// The JSON Schema (draft 2020-12) of a scenario file, generated from the types that
+/// parse it (their doc comments are the descriptions): for editors, and the source of
+/// `docs/scenario-reference.md`.
+pub fn json_schema() -> serde_json::Value {
+    schemars::schema_for!(ScenarioFile).to_value()
 }
