@@ -71,3 +71,23 @@ fn the_compiled_in_copies_are_the_shipped_files() {
         assert_eq!(&file, text, "{name}");
     }
 }
+
+#[test]
+fn only_regular_files_of_bounded_size_are_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = dir.path().join("big.toml");
+    std::fs::write(&big, vec![b'#'; (scenario::MAX_INPUT_BYTES + 1) as usize]).unwrap();
+    for (path, want) in [
+        (big.to_str().unwrap().to_string(), "larger than"),
+        (
+            dir.path().to_str().unwrap().to_string(),
+            "not a regular file",
+        ),
+        ("/dev/zero".to_string(), "not a regular file"),
+    ] {
+        let Err(e) = scenario::read_text(&path) else {
+            panic!("{path} was read");
+        };
+        assert!(e.message.contains(want), "{path}: {e}");
+    }
+}

@@ -2,11 +2,30 @@
 //! per step without allocation).
 
 use exmex::prelude::*;
+use exmex::{FlatEx, FloatOpsFactory, MatchLiteral, literal_matcher_from_pattern};
 use indexmap::IndexMap;
 use ppsmc_sim::plant::{Order, Plant, State};
 
 /// The most variables (state, t and parameters) one expression may use.
 const MAX_VARS: usize = 16;
+
+/// The longest expression accepted, in characters (a plant model, not a program:
+/// an expression of 100,000 terms once took minutes to parse).
+pub const MAX_EXPR_CHARS: usize = 4096;
+
+// Number literals with an optional exponent (`1e-3`, `2.5E4`), which exmex's default
+// matcher does not read.
+literal_matcher_from_pattern!(
+    NumberWithExponent,
+    r"^(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][+-]?[0-9]+)?"
+);
+
+/// An expression as parsed here: float operators and [`NumberWithExponent`] literals.
+type Ex = FlatEx<f64, FloatOpsFactory<f64>, NumberWithExponent>;
+
+fn parse(text: &str) -> exmex::ExResult<Ex> {
+    Ex::parse(text)
+}
 
 #[derive(Debug, Clone, Copy)]
 enum Source {
@@ -19,7 +38,7 @@ enum Source {
 /// One parsed expression with the source of each of its variables.
 #[derive(Debug, Clone)]
 struct Compiled {
-    expr: FlatEx<f64>,
+    expr: Ex,
     sources: Vec<Source>,
 }
 
@@ -50,7 +69,7 @@ fn unknown_function(text: &str) -> Option<String> {
             while chars.get(j).is_some_and(|c| c.is_whitespace()) {
                 j += 1;
             }
-            if chars.get(j) == Some(&'(') && exmex::parse::<f64>(&format!("{name}(1)")).is_err() {
+            if chars.get(j) == Some(&'(') && parse(&format!("{name}(1)")).is_err() {
                 return Some(name);
             }
         } else {
@@ -75,8 +94,8 @@ impl Compiled {
                 .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
                 && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
             // A function name (sin, exp, ...) does not parse as a lone variable.
-            let variable = exmex::parse::<f64>(name)
-                .is_ok_and(|e| e.var_names().len() == 1 && e.var_names()[0] == *name);
+            let variable =
+                parse(name).is_ok_and(|e| e.var_names().len() == 1 && e.var_names()[0] == *name);
             if reserved || !identifier || !variable {
                 return Err((
                     format!("plant.params.{name}"),
@@ -86,7 +105,16 @@ impl Compiled {
                 ));
             }
         }
-        let expr = exmex::parse::<f64>(text).map_err(|e| {
+        if text.chars().count() > MAX_EXPR_CHARS {
+            return Err((
+                key.to_string(),
+                format!(
+                    "the expression has {} characters; at most {MAX_EXPR_CHARS} are accepted",
+                    text.chars().count()
+                ),
+            ));
+        }
+        let expr = parse(text).map_err(|e| {
             let message = match unknown_function(text) {
                 Some(name) => format!(
                     "unknown function `{name}` in `{text}` (functions: {})",
@@ -106,6 +134,7 @@ impl Compiled {
                 (Order::First, "x") | (Order::Second, "e1") => Source::X0,
                 (Order::Second, "e2") => Source::X1,
                 (_, "t") => Source::T,
+                (_, "pi") if !params.contains_key("pi") => Source::Param(std::f64::consts::PI),
                 _ => match params.get(name) {
                     Some(v) if v.is_finite() => Source::Param(*v),
                     Some(_) => {
@@ -118,7 +147,7 @@ impl Compiled {
                         return Err((
                             key.to_string(),
                             format!(
-                                "unknown variable `{name}` in `{text}`; use {}, t, or a name from [plant.params]",
+                                "unknown variable `{name}` in `{text}`; use {}, t, pi, or a name from [plant.params]",
                                 state_names.join(", ")
                             ),
                         ));
@@ -192,12 +221,14 @@ impl Plant for ExprPlant {
 
 #[cfg(test)]
 mod tests {
-    use super::{FUNCTIONS, unknown_function};
+    use super::{ExprPlant, FUNCTIONS, MAX_EXPR_CHARS, parse, unknown_function};
+    use indexmap::IndexMap;
+    use ppsmc_sim::plant::{Order, Plant};
 
     #[test]
     fn every_listed_function_parses_and_unknown_calls_are_named() {
         for f in FUNCTIONS {
-            assert!(exmex::parse::<f64>(&format!("{f}(1)")).is_ok(), "{f}");
+            assert!(parse(&format!("{f}(1)")).is_ok(), "{f}");
             assert_eq!(unknown_function(&format!("2*{f}(e1)")), None, "{f}");
         }
         assert_eq!(unknown_function("foo(e1)").as_deref(), Some("foo"));
@@ -206,5 +237,42 @@ mod tests {
             Some("bar")
         );
         assert_eq!(unknown_function("e1*(e2+1)"), None);
+    }
+
+    fn value(f: &str, params: &IndexMap<String, f64>) -> Result<f64, String> {
+        let p = ExprPlant::new(Order::Second, f, "1", params).map_err(|(_, m)| m)?;
+        Ok(p.model(0.5, &[2.0, -1.0]).0)
+    }
+
+    #[test]
+    fn scientific_notation_and_pi_read_as_numbers() {
+        let none = IndexMap::new();
+        for (f, want) in [
+            ("1e-3*e1", 2e-3),
+            ("2.5E2 + e2", 249.0),
+            ("e1*1e+1", 20.0),
+            (".5e1", 5.0),
+            ("3.0e-2*t", 0.015),
+            ("pi*e1", 2.0 * std::f64::consts::PI),
+            ("sin(pi/2)", 1.0),
+        ] {
+            let got = value(f, &none).unwrap();
+            assert!(
+                (got - want).abs() <= 1e-15 * want.abs().max(1.0),
+                "{f}: {got}"
+            );
+        }
+        // A parameter named pi takes precedence.
+        let mut p = IndexMap::new();
+        p.insert("pi".to_string(), 3.0);
+        assert_eq!(value("pi*e1", &p).unwrap(), 6.0);
+    }
+
+    #[test]
+    fn expressions_longer_than_the_cap_are_refused_with_their_length() {
+        let long = vec!["e1"; MAX_EXPR_CHARS / 3 + 1].join("+");
+        let err = value(&long, &IndexMap::new()).unwrap_err();
+        assert!(err.contains(&format!("at most {MAX_EXPR_CHARS}")), "{err}");
+        assert!(value(&vec!["e1"; 100].join("+"), &IndexMap::new()).is_ok());
     }
 }

@@ -275,7 +275,7 @@ pub fn read_text(name_or_path: &str) -> Result<String, ScenarioError> {
     if let Some(text) = builtin(name_or_path) {
         return Ok(text.to_string());
     }
-    std::fs::read_to_string(Path::new(name_or_path)).map_err(|e| ScenarioError {
+    read_input_file(Path::new(name_or_path), name_or_path).map_err(|e| ScenarioError {
         source_name: name_or_path.into(),
         key: None,
         line: None,
@@ -291,6 +291,40 @@ pub fn read_text(name_or_path: &str) -> Result<String, ScenarioError> {
                 .join(", ")
         ),
     })
+}
+
+/// The largest scenario or sweep file read, in bytes (1 MiB: a few hundred lines are
+/// typical; this keeps `ppsmc run /dev/zero`-like mistakes from exhausting memory).
+pub const MAX_INPUT_BYTES: u64 = 1 << 20;
+
+/// Reads an input file as text: only regular files (a FIFO or a device is refused
+/// before it is opened, so nothing blocks), at most [`MAX_INPUT_BYTES`].
+pub fn read_input_file(path: &Path, shown: &str) -> std::io::Result<String> {
+    use std::io::{Error, ErrorKind, Read as _};
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!("`{shown}` is not a regular file"),
+        ));
+    }
+    let too_big = || {
+        Error::new(
+            ErrorKind::InvalidInput,
+            format!("`{shown}` is larger than {MAX_INPUT_BYTES} bytes"),
+        )
+    };
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(too_big());
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > MAX_INPUT_BYTES {
+        return Err(too_big());
+    }
+    Ok(text)
 }
 
 /// The compiled-in text of built-in scenario `name`.
