@@ -51,6 +51,7 @@ A scenario is a TOML file: one plant, one disturbance, one performance function,
 horizon, initial conditions and one or more controllers compared on them. Unknown keys
 are errors (with the file, the line and the key path). Units: time in s, angles in rad,
 rates in 1/s; the error e1 and the envelope rho carry the unit of the plant's output.
+Keys are listed alphabetically within each table.
 
 ";
 
