@@ -2,7 +2,7 @@
 """The paper's second-order closed loop written the way Python users write it today,
 timed side by side with ppsmc, with its metrics checked against ppsmc's.
 
-Scenario (PAPER-NOTES, Fig. 2 / Table I): oscillator wn = 2, zeta = 0.15,
+Scenario (docs/paper-notes.md, Fig. 2 / Table I): oscillator wn = 2, zeta = 0.15,
 e(0) = [2, -0.3], PPF (rho0, rho_inf, lambda) = (2.5, 0.35, 1.4), hybrid gain
 k0 = 0.8, k1 = 1.6, gamma = 0.7, eps0 = 0.3, eps = 0.01, Gaussian inner gain
 Lambda = 0.9, c = 0.8, smoothed sign s / (|s| + 0.01), |u| <= u_max = 6.097,

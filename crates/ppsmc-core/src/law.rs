@@ -328,7 +328,7 @@ fn slope<T: Real>(c: T) -> Result<T, ConfigError> {
 ///
 /// Psi(xi) = erf(erfinv(e1/rho)) = e1/rho, and the law uses that identity, so it stays
 /// defined when |e1| >= rho: the surface is linear time-varying, not a barrier, and the
-/// envelope can be left (PAPER-NOTES item 3); the violation is then measurable.
+/// envelope can be left (docs/paper-notes.md#claim-6); the violation is then measurable.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PpfAsWritten<T, P> {
     ppf: P,
@@ -376,7 +376,7 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfAsWritten<T, P> {
     }
 }
 
-/// The non-PPF HG-FTSMC baseline (the paper's comparator, PAPER-NOTES):
+/// The non-PPF HG-FTSMC baseline (the paper's comparator, docs/paper-notes.md#default-baseline):
 ///
 /// s = e2 + c e1,  u = (-f - c e2 - G_hyb(s) sgn(s)) / g,
 ///
@@ -438,7 +438,7 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for NonPpf<T, P> {
 /// gives s' = -G_hyb(s) sgn(s) + d exactly, the same sliding dynamics as
 /// `eq:sdot_closed`. Because c xi grows without bound as |e1| -> rho, a bounded s keeps xi
 /// bounded: from xi' = chi (s - c xi - rho' Psi) and chi > 0, |xi| cannot grow past
-/// (sup|s| + sup(-rho')) / c, which certifies |e1| < rho (PAPER-NOTES). The law needs xi,
+/// (sup|s| + sup(-rho')) / c, which certifies |e1| < rho (docs/paper-notes.md#barrier-surface). The law needs xi,
 /// so a state on or outside the envelope is a [`StepError::OutsideEnvelope`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PpfBarrier<T, P> {

@@ -1,7 +1,7 @@
 //! The paper's second-order example (Fig. 2, Table I) as values, shared by tests,
 //! benches and examples: oscillator wn = 2, zeta = 0.15, e(0) = [2, -0.3], PPF
-//! (2.5, 0.35, 1.4), k0 = 0.8, k1 = 1.6, gamma = 0.7, eps0 = 0.3, eps = 0.01 (PAPER-NOTES
-//! default), Gaussian Lambda = 0.9, c = 0.8, smoothed sign delta = 0.01, matched peak
+//! (2.5, 0.35, 1.4), k0 = 0.8, k1 = 1.6, gamma = 0.7, eps0 = 0.3, eps = 0.01 (the
+//! default of docs/paper-notes.md#default-tube-eps), Gaussian Lambda = 0.9, c = 0.8, smoothed sign delta = 0.01, matched peak
 //! u_max = 6.097, d(t) = 0.25 sin(10 t).
 
 use crate::Real;

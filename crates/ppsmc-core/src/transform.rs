@@ -16,7 +16,7 @@ pub struct OutsideEnvelope {
 ///
 /// For |x| >= rho/2 it uses the margin form xi = sign(x) erfc_inv(m), m = (rho - |x|) / rho,
 /// with rho - |x| formed first (exact there), which keeps full relative precision near
-/// the boundary where erf_inv(x / rho) loses digits (PAPER-NOTES). For |x| < rho/2 it
+/// the boundary where erf_inv(x / rho) loses digits (docs/paper-notes.md#default-xi-from-x). For |x| < rho/2 it
 /// uses erf_inv(x / rho) directly: there the margin form would lose relative precision
 /// instead (m is close to 1, and xi ~ (sqrt(pi)/2)(1 - m) cancels).
 #[inline]

@@ -91,7 +91,7 @@ fn gaussian_boundary<T: Real>() {
 both!(gaussian_inner_boundary, gaussian_boundary);
 
 /// Mixed-power inner law, first-order paper gain. Inside, |xi| = eps = 0.2:
-/// a eps^g + b eps^alpha = 0.10954762341770629 (PAPER-NOTES item 2: 0.1095); just
+/// a eps^g + b eps^alpha = 0.10954762341770629 (docs/paper-notes.md#claim-3: 0.1095); just
 /// outside: k0 + k1 eps^g / (eps0^g + eps^g) = 9 + 0.60170962552965255.
 fn mixed_boundary<T: Real>() {
     let g = first_order_gain::<T>();

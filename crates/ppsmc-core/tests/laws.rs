@@ -220,7 +220,7 @@ both!(saturation_clamps_to_u_max, saturation);
 /// (they use e1/rho directly) and report no xi.
 fn outside_envelope<T: Real>() {
     let fo = FirstOrderPpf::new(ppf_first(), first_cfg()).unwrap();
-    // x0 = 4.0 and 4.5 with rho0 = 4 (PAPER-NOTES item 1): infeasible.
+    // x0 = 4.0 and 4.5 with rho0 = 4 (docs/paper-notes.md#claim-1): infeasible.
     for (x, ratio) in [(4.0, 1.0), (4.5, 1.125), (-6.0, 1.5)] {
         let e = fo
             .step(

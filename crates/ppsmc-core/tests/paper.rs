@@ -1,4 +1,4 @@
-//! The paper's numbers as the crate computes them (PAPER-NOTES), and the performance
+//! The paper's numbers as the crate computes them (docs/paper-notes.md), and the performance
 //! function rho(t) (`eq:rho`).
 // Reference values are quoted with the digits mpmath gave, beyond f64's precision.
 #![allow(clippy::excessive_precision)]
@@ -23,7 +23,7 @@ fn exp_ppf<T: Real>(rho0: f64, rho_inf: f64, lambda: f64) -> ExpPpf<T> {
     .unwrap()
 }
 
-/// PAPER-NOTES item 1: for x0 = 3, rho0 = 4, xi0 = erfinv(0.75) = 0.8134 (mpmath:
+/// docs/paper-notes.md#claim-1: for x0 = 3, rho0 = 4, xi0 = erfinv(0.75) = 0.8134 (mpmath:
 /// 0.81341984759761854) and the guideline needs k0 > dbar_xi(xi0) = (sqrt(pi)/2)
 /// e^{xi0^2} d_max / rho_inf = 8.5875 (mpmath: 8.5874988468372614) with d_max = 0.25,
 /// rho_inf = 0.05. x0 = 4.0 and 4.5 are outside the envelope.
@@ -42,7 +42,7 @@ fn first_order_initial<T: Real>() {
 }
 both!(paper_first_order_initial_condition, first_order_initial);
 
-/// PAPER-NOTES item 2: a eps^g + b eps^alpha = 0.1095 (mpmath: 0.10954762341770629) for
+/// docs/paper-notes.md#claim-3: a eps^g + b eps^alpha = 0.1095 (mpmath: 0.10954762341770629) for
 /// the first-order inner gain, against dbar_xi(eps) = 4.612.
 fn inner_tube_condition<T: Real>() {
     let gain = ppsmc_core::paper::first_order_gain(T::lit(9.0))
@@ -57,7 +57,7 @@ fn inner_tube_condition<T: Real>() {
 }
 both!(paper_inner_tube_condition_fails, inner_tube_condition);
 
-/// PAPER-NOTES item 3: sup(-rho') = lambda (rho0 - rho_inf) = 1.4 * 2.15 = 3.01 for the
+/// docs/paper-notes.md#claim-6: sup(-rho') = lambda (rho0 - rho_inf) = 1.4 * 2.15 = 3.01 for the
 /// second-order PPF (2.5, 0.35, 1.4), above c = 0.8; 15.8 for the first-order PPF.
 fn sup_neg_rho_dot<T: Real>() {
     let p = exp_ppf::<T>(2.5, 0.35, 1.4);
@@ -79,7 +79,7 @@ fn sup_neg_rho_dot<T: Real>() {
 }
 both!(paper_sup_neg_rho_dot, sup_neg_rho_dot);
 
-/// PAPER-NOTES item 3, the mechanism: on the as-written surface s = e2 + c e1/rho = 0,
+/// docs/paper-notes.md#claim-6, the mechanism: on the as-written surface s = e2 + c e1/rho = 0,
 /// d/dt(e1/rho) = -(c + rho') (e1/rho) / rho, which is > 0 for e1 > 0 while c < -rho'.
 /// At t = 0 with e1/rho = 0.9 on s = 0, the law holds s' = 0 (hard sign, no
 /// disturbance) and e1/rho grows at (3.01 - 0.8) 0.9 / 2.5 = 0.7956 per second: the

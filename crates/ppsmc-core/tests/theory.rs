@@ -1,7 +1,7 @@
 //! The paper's theory as functions (`eq:TA`, `eq:TB`, `eq:Tin-mixedpower`, the Gaussian
 //! corollary, `eq:residual_xi`, `eq:residual_general`) against closed forms and
 //! hand-computed values (mpmath, 40 digits), including where the paper's own numbers
-//! break its premises (PAPER-NOTES items 2 and 5).
+//! break its premises (docs/paper-notes.md, claims 3 and 4).
 // Reference values are quoted with the digits mpmath gave, beyond f64's precision.
 #![allow(clippy::excessive_precision)]
 
@@ -71,7 +71,7 @@ fn mixed_roots<T: Real>() {
 }
 both!(mixed_power_root_values, mixed_roots);
 
-/// PAPER-NOTES item 2: with the paper's first-order numbers the inner tube cannot hold
+/// docs/paper-notes.md#claim-3: with the paper's first-order numbers the inner tube cannot hold
 /// the scaled disturbance. dbar = dbar_xi(eps = 0.2, d_max = 0.25, rho_inf = 0.05)
 /// = 4.6119726619531250, G_in(eps) = 0.1095, so Lemma 1 gives no residual radius
 /// inside the tube (None) and the root of a r^g + b r^alpha = dbar is r = 4.0527 > eps.
@@ -221,7 +221,7 @@ fn reaching_b<T: Real>() {
 both!(t_b_values, reaching_b);
 
 /// T_in = 1/(a(1-g)) + 1/(b(alpha-1)); paper first-order: 1/(0.2*0.3) + 1/(0.5*0.5)
-/// = 20.666..., above the 10 s horizon (PAPER-NOTES item 5). None when a or b is 0.
+/// = 20.666..., above the 10 s horizon (docs/paper-notes.md#claim-4). None when a or b is 0.
 fn inner_times<T: Real>() {
     let t = t_in_mixed(T::lit(0.2), T::lit(0.5), T::lit(0.7), T::lit(1.5)).unwrap();
     assert_close(t.to_f64_exact(), 62.0 / 3.0, tol::<T>(20.7, 16.0), "T_in");

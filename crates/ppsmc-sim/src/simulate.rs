@@ -412,7 +412,7 @@ where
     SimResult { trace, stop }
 }
 
-/// The `xi_clamped` reading of Table I (PAPER-NOTES item 4): the second-order loop
+/// The `xi_clamped` reading of Table I (docs/paper-notes.md#claim-7): the second-order loop
 /// simulated in the transformed coordinate z = (xi, e2), with
 /// xi' = chi (e2 - rho' erf(xi)) (`eq:xi_dyn sos`), xi clamped to
 /// |xi| <= erfinv(clamp) after every step, and e1 reported as rho erf(xi).
