@@ -91,3 +91,20 @@ fn only_regular_files_of_bounded_size_are_read() {
         assert!(e.message.contains(want), "{path}: {e}");
     }
 }
+
+#[cfg(unix)]
+#[test]
+fn atomic_writes_leave_no_temporary_and_respect_the_umask() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("out.json");
+    ppsmc_engine::output::write_atomic(&p, b"{}\n").unwrap();
+    ppsmc_engine::output::write_atomic(&p, b"[]\n").unwrap();
+    assert_eq!(std::fs::read(&p).unwrap(), b"[]\n");
+    let files: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(files.len(), 1, "no temporary left behind");
+    // Group and others may read unless the umask says otherwise (022 and 002 are usual).
+    let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
+    assert!(mode & 0o044 != 0 || mode == 0o600, "mode {mode:o}");
+    assert_ne!(mode, 0o600, "owner-only files: mode {mode:o}");
+}
