@@ -103,8 +103,9 @@ fn atomic_writes_leave_no_temporary_and_respect_the_umask() {
     assert_eq!(std::fs::read(&p).unwrap(), b"[]\n");
     let files: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(files.len(), 1, "no temporary left behind");
-    // Group and others may read unless the umask says otherwise (022 and 002 are usual).
-    let mode = std::fs::metadata(&p).unwrap().permissions().mode() & 0o777;
-    assert!(mode & 0o044 != 0 || mode == 0o600, "mode {mode:o}");
-    assert_ne!(mode, 0o600, "owner-only files: mode {mode:o}");
+    // The same mode as a file written the ordinary way (0o666 less the umask).
+    let plain = dir.path().join("plain");
+    std::fs::write(&plain, b"").unwrap();
+    let mode = |p: &std::path::Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode(&p), mode(&plain));
 }
