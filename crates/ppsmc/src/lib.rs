@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod check;
 pub mod cli;
+pub mod format;
 pub mod output;
 pub mod plots;
 pub mod reproduce;

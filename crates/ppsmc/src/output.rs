@@ -1,5 +1,5 @@
 //! Writing result files (the engine's atomic writer, with `anyhow` errors for the
-//! commands) and formatting numbers for tables.
+//! commands); [`fmt3`] is the table formatter of [`crate::format`].
 
 use anyhow::Result;
 use std::path::Path;
@@ -26,13 +26,4 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     Ok(ppsmc_engine::output::write_json(path, value)?)
 }
 
-/// Formats a float for tables: 3 decimals, or scientific when tiny/huge.
-pub fn fmt3(v: f64) -> String {
-    if v == 0.0 {
-        "0".into()
-    } else if v.abs() < 1e-3 || v.abs() >= 1e6 {
-        format!("{v:.3e}")
-    } else {
-        format!("{v:.3}")
-    }
-}
+pub use crate::format::fmt3;

@@ -1,0 +1,269 @@
+//! The figures' public API end to end: files written, degenerate and extreme data.
+
+use super::canvas::with_ext;
+use super::*;
+
+fn trace(n: usize) -> Trace {
+    let mut tr = Trace::default();
+    for k in 0..n {
+        let t = k as f64 * 0.01;
+        tr.t.push(t);
+        tr.e1.push((2.0 * t).cos() * (-0.5 * t).exp());
+        tr.e2.push(-(2.0 * t).sin());
+        tr.u.push(t.sin());
+        tr.rho.push(2.15 * (-1.4 * t).exp() + 0.35);
+    }
+    tr
+}
+
+#[test]
+fn empty_trace_is_an_error() {
+    let dir = std::env::temp_dir().join(format!("ppsmc-plots-empty-{}", std::process::id()));
+    let empty = Trace::default();
+    let s = [Series {
+        label: "empty".into(),
+        trace: &empty,
+    }];
+    assert!(second_order_figure(&dir.join("f2"), "t", &s).is_err());
+    assert!(first_order_figure(&dir.join("f1"), "t", &s, &[]).is_err());
+    assert!(second_order_figure(&dir.join("f2"), "t", &[]).is_err());
+    assert!(sweep_line(&dir.join("l"), "t", "x", "y", &[], &[], &[], &[]).is_err());
+    assert!(sweep_heatmap(&dir.join("h"), "t", "x", "y", "z", &[1.0], &[1.0], &[]).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn writes_png_and_svg_and_skips_non_finite() {
+    let dir = std::env::temp_dir().join(format!("ppsmc-plots-ok-{}", std::process::id()));
+    let mut tr = trace(300);
+    tr.e1[10] = f64::NAN;
+    tr.e2[20] = f64::INFINITY;
+    let s = [Series {
+        label: "run".into(),
+        trace: &tr,
+    }];
+    second_order_figure(&dir.join("f2"), "Fig 2", &s).unwrap();
+    first_order_figure(&dir.join("f1"), "Fig 1", &s, &["a note".into()]).unwrap();
+    sweep_line(
+        &dir.join("l"),
+        "sweep",
+        "c [-]",
+        "J [-]",
+        &[1.0, 2.0, 3.0],
+        &[1.0, f64::NAN, 2.0],
+        &[0.5, 1.0, 1.5],
+        &[1.5, 2.0, 2.5],
+    )
+    .unwrap();
+    sweep_heatmap(
+        &dir.join("h"),
+        "grid",
+        "a",
+        "b",
+        "z",
+        &[1.0, 2.0],
+        &[0.1, 0.2, 0.3],
+        &[vec![1.0, 2.0, 3.0], vec![4.0, f64::NAN, 6.0]],
+    )
+    .unwrap();
+    for name in ["f2", "f1", "l", "h"] {
+        for ext in ["png", "svg"] {
+            let p = with_ext(&dir.join(name), ext);
+            assert!(
+                std::fs::metadata(&p).unwrap().len() > 1000,
+                "{}",
+                p.display()
+            );
+        }
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn degenerate_inputs_do_not_panic() {
+    let dir = std::env::temp_dir().join(format!("ppsmc-plots-degen-{}", std::process::id()));
+    let one = trace(1);
+    let mut nan = trace(50);
+    nan.e1.iter_mut().for_each(|v| *v = f64::NAN);
+    nan.e2.iter_mut().for_each(|v| *v = f64::NAN);
+    let mut huge = trace(200);
+    huge.e1[150] = 1e12;
+    let s = [
+        Series {
+            label: "one point".into(),
+            trace: &one,
+        },
+        Series {
+            label: "all NaN".into(),
+            trace: &nan,
+        },
+        Series {
+            label: "blow-up".into(),
+            trace: &huge,
+        },
+    ];
+    second_order_figure(&dir.join("f2"), "degenerate", &s).unwrap();
+    second_order_figure(&dir.join("f2b"), "one", &s[..1]).unwrap();
+    second_order_figure(&dir.join("f2c"), "nan", &s[1..2]).unwrap();
+    first_order_figure(&dir.join("f1"), "degenerate", &s, &[String::new()]).unwrap();
+    sweep_line(
+        &dir.join("l"),
+        "one",
+        "x",
+        "y",
+        &[1.0],
+        &[2.0],
+        &[1.0],
+        &[3.0],
+    )
+    .unwrap();
+    sweep_line(
+        &dir.join("l2"),
+        "nan",
+        "x",
+        "y",
+        &[1.0, 2.0],
+        &[f64::NAN; 2],
+        &[f64::NAN; 2],
+        &[f64::NAN; 2],
+    )
+    .unwrap();
+    sweep_heatmap(
+        &dir.join("h"),
+        "one",
+        "x",
+        "y",
+        "z",
+        &[1.0],
+        &[2.0],
+        &[vec![3.0]],
+    )
+    .unwrap();
+    sweep_heatmap(
+        &dir.join("h2"),
+        "nan",
+        "x",
+        "y",
+        "z",
+        &[1.0],
+        &[2.0],
+        &[vec![f64::NAN]],
+    )
+    .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Runs `f` on a thread; fails instead of hanging if it takes longer than a minute.
+fn within_a_minute(what: &str, f: impl FnOnce() -> Result<()> + Send + 'static) {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f().map_err(|e| format!("{e:#}")));
+    });
+    match rx.recv_timeout(std::time::Duration::from_secs(60)) {
+        Ok(r) => r.unwrap_or_else(|e| panic!("{what}: {e}")),
+        Err(_) => panic!("{what}: still drawing after 60 s (hang)"),
+    }
+}
+
+#[test]
+fn extreme_values_render_and_finish() {
+    let dir = tempfile::tempdir().unwrap();
+    // rho0 = 1e308: the envelope ±1e308 (its span overflows to infinity) around a
+    // trace that blows up to 1e199.
+    let mut tr = trace(400);
+    for (k, v) in tr.rho.iter_mut().enumerate() {
+        *v = 1e308 * (-(k as f64) * 1e-3).exp();
+    }
+    for k in 0..tr.t.len() {
+        let g = 10f64.powf(k as f64 / 2.0).min(1.97e199);
+        tr.e1[k] *= g;
+        tr.e2[k] = -tr.e2[k] * g;
+        tr.u[k] = if k % 2 == 0 { g } else { -g };
+    }
+    tr.e1[7] = f64::MAX;
+    tr.u[9] = -f64::MAX;
+    let mut other = trace(400);
+    other.e1[100] = f64::INFINITY;
+    let traces: &'static [Trace] = Box::leak(Box::new([tr, other]));
+    let stem = dir.path().to_path_buf();
+    let series = || {
+        vec![
+            Series {
+                label: "blow-up".into(),
+                trace: &traces[0],
+            },
+            Series {
+                label: "tame".into(),
+                trace: &traces[1],
+            },
+        ]
+    };
+    let d = stem.clone();
+    within_a_minute("second_order_figure", move || {
+        second_order_figure(&d.join("f2"), "rho0 = 1e308", &series())
+    });
+    let d = stem.clone();
+    within_a_minute("first_order_figure", move || {
+        first_order_figure(&d.join("f1"), "rho0 = 1e308", &series(), &[])
+    });
+    let d = stem.clone();
+    within_a_minute("sweep_line", move || {
+        sweep_line(
+            &d.join("l"),
+            "huge",
+            "x",
+            "y",
+            &[1.0, 1e308, -1e308],
+            &[1e199, -f64::MAX, 0.0],
+            &[-1e308, -f64::MAX, -1.0],
+            &[1e308, f64::MAX, 1.0],
+        )
+    });
+    let d = stem.clone();
+    within_a_minute("sweep_heatmap", move || {
+        sweep_heatmap(
+            &d.join("h"),
+            "huge",
+            "x",
+            "y",
+            "z",
+            &[1.0, 2.0],
+            &[1e300, 1e308],
+            &[vec![-f64::MAX, 1e199], vec![f64::MAX, f64::NAN]],
+        )
+    });
+    for name in ["f2", "f1", "l", "h"] {
+        for ext in ["png", "svg"] {
+            let p = with_ext(&stem.join(name), ext);
+            assert!(
+                std::fs::metadata(&p).unwrap().len() > 1000,
+                "{}",
+                p.display()
+            );
+        }
+    }
+    // Tick labels are short: no 90-digit decimals in the vector figure.
+    let svg = std::fs::read_to_string(with_ext(&stem.join("f2"), "svg")).unwrap();
+    // Text contents are the lines that are not tags.
+    let longest_number = svg
+        .lines()
+        .filter(|l| !l.trim_start().starts_with('<'))
+        .flat_map(|l| l.split(|c: char| !(c.is_ascii_digit() || c == '.')))
+        .map(str::len)
+        .max()
+        .unwrap_or(0);
+    assert!(
+        longest_number < 10,
+        "a {longest_number}-character number in a label"
+    );
+    assert!(
+        svg.contains("e307") || svg.contains("e300"),
+        "scientific ticks"
+    );
+}
