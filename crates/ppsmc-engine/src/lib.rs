@@ -8,6 +8,8 @@
 
 pub mod error;
 pub mod output;
+pub mod reproduce;
+pub mod run;
 pub mod scenario;
 
 pub use error::Error;

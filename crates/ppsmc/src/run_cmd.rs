@@ -1,5 +1,6 @@
 //! `ppsmc run SCENARIO [--out DIR]`: every controller of a scenario on every feasible
-//! initial condition, compared on the same plant and disturbance.
+//! initial condition, compared on the same plant and disturbance. The runs are
+//! [`ppsmc_engine::run`]'s; this command writes their files and prints the table.
 //!
 //! Files written into `DIR` (default `results/<scenario name>`), each atomically:
 //!
@@ -23,211 +24,44 @@
 //! below `plant.g_min`) is a result, not an error: it is reported with its reason and
 //! the command still exits 0. Invalid scenario files exit 2.
 
-use crate::output::{TableMetrics, fmt3, write_json, write_trace};
+use crate::format::fmt3;
+use crate::output::{write_json, write_trace};
 use crate::plots::{self, Series};
-use crate::scenario::{self, Scenario};
-use anyhow::{Context, Result};
-use indexmap::IndexMap;
+use crate::scenario::Scenario;
+use anyhow::Result;
+use ppsmc_engine::run::{RunOutput, stale_traces, trace_file_name};
 use ppsmc_sim::prelude::*;
-use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// One entry of `metrics.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct RunMetrics {
-    /// The controller's label.
-    pub label: String,
-    /// The initial state, as written (one value for first-order plants).
-    pub x0: Vec<f64>,
-    /// The outer gain k0 used (resolved from the guideline when given so).
-    pub k0: f64,
-    /// J_u, J_peak, J_viol, IAE, ISE, peak_u and violation_intervals.
-    #[serde(flatten)]
-    pub table: TableMetrics,
-    /// First time with |s| <= eps, s.
-    pub reaching_time: Option<f64>,
-    /// Why the run ended.
-    pub stop: Stop,
-    /// The same, in words.
-    pub stop_description: String,
-}
-
-/// `metrics.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct MetricsFile {
-    /// The scenario's name.
-    pub scenario: String,
-    /// One entry per controller and simulated initial condition.
-    pub controllers: IndexMap<String, RunMetrics>,
-    /// Initial conditions outside the envelope, not simulated, with the reason.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub infeasible_initial: Vec<String>,
-}
-
-/// The JSON key (and trace file suffix) of controller `key` at initial condition `x0`;
-/// `first` for the first simulated initial condition.
-pub fn entry_key(key: &str, x0: &[f64], first: bool) -> String {
-    if first {
-        key.to_string()
-    } else {
-        let v: Vec<String> = x0.iter().map(|v| v.to_string()).collect();
-        format!("{key}@x0={}", v.join(","))
-    }
-}
-
-/// `key` made safe as part of a file name.
-pub fn file_safe(key: &str) -> String {
-    key.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "._-@=,+".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
-/// The default output folder of a scenario: `results/<name>`.
-pub fn default_out(scn: &Scenario) -> PathBuf {
-    let name = file_safe(&scn.name);
-    // An empty name, `.` or `..` would write into results/ itself or above it.
-    let name = if name.chars().all(|c| c == '.') {
-        "scenario".to_string()
-    } else {
-        name
-    };
-    Path::new("results").join(name)
-}
-
-/// Refuses a scenario whose runs would write the same file twice: two identical initial
-/// conditions, or two controller keys that map to the same `trace_KEY.csv`.
-fn check_unique_outputs(scenario: &str, scn: &Scenario) -> Result<(), scenario::ScenarioError> {
-    let err = |key: &str, message: String| scenario::ScenarioError {
-        source_name: scenario.into(),
-        key: Some(key.into()),
-        line: None,
-        message,
-    };
-    for (i, a) in scn.initial_written.iter().enumerate() {
-        if let Some(j) = scn.initial_written.iter().take(i).position(|b| b == a) {
-            return Err(err(
-                "initial",
-                format!(
-                    "initial conditions {j} and {i} are the same ({a:?}); each run's files are named by it, so give each initial condition once"
-                ),
-            ));
-        }
-    }
-    let mut seen: Vec<(String, &str)> = Vec::new();
-    for def in &scn.controllers {
-        let file = file_safe(&def.key);
-        if let Some((_, other)) = seen.iter().find(|(f, _)| *f == file) {
-            return Err(err(
-                "controllers",
-                format!(
-                    "controllers `{other}` and `{}` would both write trace_{file}.csv; rename one (keys keep letters, digits and ._-@=,+; other characters become _)",
-                    def.key
-                ),
-            ));
-        }
-        seen.push((file, &def.key));
-    }
-    if !scn.initial.iter().any(|x0| scn.feasible(x0)) {
-        return Err(err(
-            "initial",
-            format!(
-                "no initial condition is inside the envelope |e1(0)| < rho0 = {}, so there is nothing to simulate",
-                scn.ppf.rho0()
-            ),
-        ));
-    }
-    Ok(())
-}
-
-/// The most steps `ppsmc run` takes (it keeps every trace in memory).
-pub const MAX_TRACE_STEPS: usize = 2_000_000;
+pub use ppsmc_engine::run::{
+    MAX_TRACE_STEPS, MetricsFile, RunMetrics, default_out, entry_key, file_safe,
+};
 
 /// Loads `scenario` (a file or a built-in name), runs it and writes the files into `out`
 /// (default `results/<name>`). Returns the metrics written.
 pub fn run(scenario: &str, out: Option<&Path>) -> Result<MetricsFile> {
-    let scn = scenario::load(scenario)?;
-    let steps = scn.sim.steps();
-    if steps > MAX_TRACE_STEPS {
-        return Err(scenario::ScenarioError {
-            source_name: scenario.into(),
-            key: Some("sim.dt".into()),
-            line: None,
-            message: format!(
-                "t_end / dt = {steps} steps, but `ppsmc run` keeps and writes every step of every trace (about 100 bytes of memory and 200 bytes of CSV per step and controller), so it takes at most {MAX_TRACE_STEPS} steps; use a larger dt or a shorter t_end, or `ppsmc sweep`, which keeps only the metrics"
-            ),
-        }
-        .into());
-    }
-    check_unique_outputs(scenario, &scn)?;
+    let scn = ppsmc_engine::run::load(scenario)?;
     let out = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| default_out(&scn));
     run_scenario(&scn, &out)
 }
 
-/// Runs a validated scenario and writes its files into `out`.
+/// Runs a validated scenario, writes its files into `out` and prints the table.
 pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
     crate::output::create_out_dir(out)?;
-    let mut entries = IndexMap::new();
-    let mut traces: Vec<(String, Trace)> = Vec::new();
-    let mut infeasible = Vec::new();
-    let mut first = true;
-    for (i, (x0, written)) in scn.initial.iter().zip(&scn.initial_written).enumerate() {
-        if !scn.feasible(x0) {
-            infeasible.push(format!(
-                "initial condition {i} ({written:?}): |e1(0)| = {} >= rho0 = {}, outside the envelope at t = 0; not simulated",
-                x0[0].abs(),
-                scn.ppf.rho0()
-            ));
-            continue;
-        }
-        for def in &scn.controllers {
-            let key = entry_key(&def.key, written, first);
-            let r = scn
-                .run(def, *x0)
-                .with_context(|| format!("building controller `{}`", def.key))?;
-            let m = &r.metrics;
-            entries.insert(
-                key.clone(),
-                RunMetrics {
-                    label: if first {
-                        def.label.clone()
-                    } else {
-                        format!("{}, x0 = {written:?}", def.label)
-                    },
-                    x0: written.clone(),
-                    k0: scn.k0(&def.spec, *x0),
-                    table: TableMetrics::from(m),
-                    reaching_time: m.reaching_time,
-                    stop: r.stop,
-                    stop_description: describe_stop(scn, &r.stop),
-                },
-            );
-            traces.push((key, r.trace));
-        }
-        first = false;
+    let RunOutput { metrics, traces } = ppsmc_engine::run::run_scenario(scn)?;
+    let written: Vec<String> = traces.iter().map(|(k, _)| trace_file_name(k)).collect();
+    for ((_, trace), name) in traces.iter().zip(&written) {
+        write_trace(&out.join(name), trace)?;
     }
-    let file = MetricsFile {
-        scenario: scn.name.clone(),
-        controllers: entries,
-        infeasible_initial: infeasible,
-    };
-    for (key, trace) in &traces {
-        write_trace(&out.join(format!("trace_{}.csv", file_safe(key))), trace)?;
-    }
-    write_json(&out.join("metrics.json"), &file)?;
-    let figure = write_figure(scn, out, &file, &traces)?;
-    print_table(&file);
-    for n in &file.infeasible_initial {
+    write_json(&out.join("metrics.json"), &metrics)?;
+    let figure = write_figure(scn, out, &metrics, &traces)?;
+    print_table(&metrics);
+    for n in &metrics.infeasible_initial {
         println!("  note: {n}");
     }
-    for stale in stale_traces(out, &traces) {
+    for stale in stale_traces(out, &written) {
         println!(
             "  note: {stale} in {} is from an earlier run (this run did not write it)",
             out.display()
@@ -238,39 +72,21 @@ pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
         out.display(),
         if figure { ", figure.png/.svg" } else { "" }
     );
-    Ok(file)
+    Ok(metrics)
 }
 
-/// The `trace_*.csv` files in `out` that this run did not write (left by an earlier run
-/// into the same folder; they are not removed).
-fn stale_traces(out: &Path, traces: &[(String, Trace)]) -> Vec<String> {
-    let written: Vec<String> = traces
-        .iter()
-        .map(|(k, _)| format!("trace_{}.csv", file_safe(k)))
-        .collect();
-    let Ok(dir) = std::fs::read_dir(out) else {
-        return Vec::new();
-    };
-    let mut stale: Vec<String> = dir
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| n.starts_with("trace_") && n.ends_with(".csv") && !written.contains(n))
-        .collect();
-    stale.sort();
-    stale
-}
-
-/// A stop reason in words, naming the scenario's tolerance for |g|.
-fn describe_stop(scn: &Scenario, stop: &Stop) -> String {
-    match stop {
-        Stop::InputGainTooSmall { .. } => format!(
-            "{} (below plant.g_min = {}): the law cannot cancel the model there",
-            stop.describe(),
-            scn.g_min
-        ),
-        s => s.describe(),
+/// The figure's title: `name: description` when it fits the figure's width (about 90
+/// characters), else the name.
+fn figure_title(scn: &Scenario) -> String {
+    let long = format!("{}: {}", scn.name, scn.description);
+    if scn.description.is_empty() || long.chars().count() > 90 {
+        scn.name.clone()
+    } else {
+        long
     }
 }
 
+/// Writes `figure.png/.svg` of the runs with a trace; `false` when there is none.
 fn write_figure(
     scn: &Scenario,
     out: &Path,
@@ -292,13 +108,7 @@ fn write_figure(
     if series.is_empty() {
         return Ok(false);
     }
-    // The figure's width fits about 90 characters of title.
-    let long = format!("{}: {}", scn.name, scn.description);
-    let title = if scn.description.is_empty() || long.chars().count() > 90 {
-        scn.name.clone()
-    } else {
-        long
-    };
+    let title = figure_title(scn);
     let stem = out.join("figure");
     match scn.order() {
         Order::Second => plots::second_order_figure(&stem, &title, &series)?,
@@ -307,6 +117,16 @@ fn write_figure(
         }
     }
     Ok(true)
+}
+
+/// A run's stop in the table's last column.
+fn stop_cell(stop: &Stop) -> String {
+    match stop {
+        Stop::Horizon => "horizon".to_string(),
+        Stop::EnvelopeLeft { t, .. } => format!("envelope left at t = {t:.3} s"),
+        Stop::NonFinite { t } => format!("non-finite at t = {t:.3} s"),
+        Stop::InputGainTooSmall { t, .. } => format!("|g| too small at t = {t:.3} s"),
+    }
 }
 
 /// Prints the comparison table.
@@ -324,12 +144,6 @@ pub fn print_table(file: &MetricsFile) {
         "controller", "J_u", "J_peak", "J_viol", "IAE", "ISE", "peak|u|"
     );
     for (k, m) in &file.controllers {
-        let stop = match m.stop {
-            Stop::Horizon => "horizon".to_string(),
-            Stop::EnvelopeLeft { t, .. } => format!("envelope left at t = {t:.3} s"),
-            Stop::NonFinite { t } => format!("non-finite at t = {t:.3} s"),
-            Stop::InputGainTooSmall { t, .. } => format!("|g| too small at t = {t:.3} s"),
-        };
         println!(
             "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  {}",
             k,
@@ -339,7 +153,7 @@ pub fn print_table(file: &MetricsFile) {
             fmt3(m.table.iae),
             fmt3(m.table.ise),
             fmt3(m.table.peak_u),
-            stop
+            stop_cell(&m.stop)
         );
     }
 }

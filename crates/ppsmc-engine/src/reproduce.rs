@@ -1,0 +1,1 @@
+//! The engine of `ppsmc reproduce` (filled in by the next commit).

@@ -1,0 +1,278 @@
+//! The engine of `ppsmc run`: every controller of a scenario on every feasible initial
+//! condition, compared on the same plant and disturbance, as typed data (the content of
+//! `metrics.json` and one trace per run), with the checks that the files a run writes
+//! are named uniquely.
+//!
+//! Entry keys: a controller's key in `[controllers]` for the first simulated initial
+//! condition and `KEY@x0=V` for every further one, V being the initial state as written,
+//! its values joined by `,` (`ppf@x0=2,-0.3`). Trace files are `trace_KEY.csv` with the
+//! characters other than letters, digits and `._-@=,+` replaced by `_` ([`file_safe`]).
+//!
+//! A run that ends early (envelope left by a law that needs xi, a non-finite value, |g|
+//! below `plant.g_min`) is a result, not an error: its [`Stop`] says why.
+
+use crate::error::{Error, Result};
+use crate::output::TableMetrics;
+use crate::scenario::{self, Scenario, ScenarioError};
+use indexmap::IndexMap;
+use ppsmc_sim::prelude::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// One entry of `metrics.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunMetrics {
+    /// The controller's label.
+    pub label: String,
+    /// The initial state, as written (one value for first-order plants).
+    pub x0: Vec<f64>,
+    /// The outer gain k0 used (resolved from the guideline when given so).
+    pub k0: f64,
+    /// J_u, J_peak, J_viol, IAE, ISE, peak_u and violation_intervals.
+    #[serde(flatten)]
+    pub table: TableMetrics,
+    /// First time with |s| <= eps, s.
+    pub reaching_time: Option<f64>,
+    /// Why the run ended.
+    pub stop: Stop,
+    /// The same, in words.
+    pub stop_description: String,
+}
+
+/// `metrics.json`: `{"scenario": NAME, "controllers": {KEY: M}}` and the initial
+/// conditions not simulated.
+#[derive(Debug, Clone, Serialize)]
+pub struct MetricsFile {
+    /// The scenario's name.
+    pub scenario: String,
+    /// One entry per controller and simulated initial condition.
+    pub controllers: IndexMap<String, RunMetrics>,
+    /// Initial conditions outside the envelope, not simulated, with the reason.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub infeasible_initial: Vec<String>,
+}
+
+/// Everything a run of a scenario gives: the metrics and, per entry key (in the order of
+/// [`MetricsFile::controllers`]), the recorded trace.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    /// The content of `metrics.json`.
+    pub metrics: MetricsFile,
+    /// `(entry key, trace)` of every run.
+    pub traces: Vec<(String, Trace)>,
+}
+
+/// The most steps `ppsmc run` takes (it keeps every trace in memory).
+pub const MAX_TRACE_STEPS: usize = 2_000_000;
+
+/// The JSON key (and trace file suffix) of controller `key` at initial condition `x0`;
+/// `first` for the first simulated initial condition.
+pub fn entry_key(key: &str, x0: &[f64], first: bool) -> String {
+    if first {
+        key.to_string()
+    } else {
+        let v: Vec<String> = x0.iter().map(|v| v.to_string()).collect();
+        format!("{key}@x0={}", v.join(","))
+    }
+}
+
+/// `key` made safe as part of a file name.
+pub fn file_safe(key: &str) -> String {
+    key.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "._-@=,+".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The trace file of entry `key`: `trace_KEY.csv` (see [`file_safe`]).
+pub fn trace_file_name(key: &str) -> String {
+    format!("trace_{}.csv", file_safe(key))
+}
+
+/// The default output folder of a scenario: `results/<name>`.
+pub fn default_out(scn: &Scenario) -> PathBuf {
+    let name = file_safe(&scn.name);
+    // An empty name, `.` or `..` would write into results/ itself or above it.
+    let name = if name.chars().all(|c| c == '.') {
+        "scenario".to_string()
+    } else {
+        name
+    };
+    Path::new("results").join(name)
+}
+
+/// Refuses a scenario whose runs would write the same file twice (two identical initial
+/// conditions, or two controller keys that map to the same `trace_KEY.csv`) or that has
+/// nothing to simulate. `scenario` names the source in the error.
+pub fn check_unique_outputs(scenario: &str, scn: &Scenario) -> Result<(), ScenarioError> {
+    let err = |key: &str, message: String| ScenarioError {
+        source_name: scenario.into(),
+        key: Some(key.into()),
+        line: None,
+        message,
+    };
+    for (i, a) in scn.initial_written.iter().enumerate() {
+        if let Some(j) = scn.initial_written.iter().take(i).position(|b| b == a) {
+            return Err(err(
+                "initial",
+                format!(
+                    "initial conditions {j} and {i} are the same ({a:?}); each run's files are named by it, so give each initial condition once"
+                ),
+            ));
+        }
+    }
+    let mut seen: Vec<(String, &str)> = Vec::new();
+    for def in &scn.controllers {
+        let file = file_safe(&def.key);
+        if let Some((_, other)) = seen.iter().find(|(f, _)| *f == file) {
+            return Err(err(
+                "controllers",
+                format!(
+                    "controllers `{other}` and `{}` would both write trace_{file}.csv; rename one (keys keep letters, digits and ._-@=,+; other characters become _)",
+                    def.key
+                ),
+            ));
+        }
+        seen.push((file, &def.key));
+    }
+    if !scn.initial.iter().any(|x0| scn.feasible(x0)) {
+        return Err(err(
+            "initial",
+            format!(
+                "no initial condition is inside the envelope |e1(0)| < rho0 = {}, so there is nothing to simulate",
+                scn.ppf.rho0()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Loads `scenario` (a file or a built-in name) for `ppsmc run`: refuses more than
+/// [`MAX_TRACE_STEPS`] steps and outputs that would collide ([`check_unique_outputs`]).
+pub fn load(scenario: &str) -> Result<Scenario> {
+    let scn = scenario::load(scenario)?;
+    let steps = scn.sim.steps();
+    if steps > MAX_TRACE_STEPS {
+        return Err(ScenarioError {
+            source_name: scenario.into(),
+            key: Some("sim.dt".into()),
+            line: None,
+            message: format!(
+                "t_end / dt = {steps} steps, but `ppsmc run` keeps and writes every step of every trace (about 100 bytes of memory and 200 bytes of CSV per step and controller), so it takes at most {MAX_TRACE_STEPS} steps; use a larger dt or a shorter t_end, or `ppsmc sweep`, which keeps only the metrics"
+            ),
+        }
+        .into());
+    }
+    check_unique_outputs(scenario, &scn)?;
+    Ok(scn)
+}
+
+/// Runs every controller of a validated scenario on every feasible initial condition.
+///
+/// # Errors
+/// [`Error::Failed`] when a controller cannot be built.
+pub fn run_scenario(scn: &Scenario) -> Result<RunOutput> {
+    let mut entries = IndexMap::new();
+    let mut traces: Vec<(String, Trace)> = Vec::new();
+    let mut infeasible = Vec::new();
+    let mut first = true;
+    for (i, (x0, written)) in scn.initial.iter().zip(&scn.initial_written).enumerate() {
+        if !scn.feasible(x0) {
+            infeasible.push(format!(
+                "initial condition {i} ({written:?}): |e1(0)| = {} >= rho0 = {}, outside the envelope at t = 0; not simulated",
+                x0[0].abs(),
+                scn.ppf.rho0()
+            ));
+            continue;
+        }
+        for def in &scn.controllers {
+            let key = entry_key(&def.key, written, first);
+            let r = scn.run(def, *x0).map_err(|e| {
+                Error::Failed(format!("building controller `{}`: {e}", def.key))
+            })?;
+            let m = &r.metrics;
+            let label = if first {
+                def.label.clone()
+            } else {
+                format!("{}, x0 = {written:?}", def.label)
+            };
+            entries.insert(
+                key.clone(),
+                RunMetrics {
+                    label,
+                    x0: written.clone(),
+                    k0: scn.k0(&def.spec, *x0),
+                    table: TableMetrics::from(m),
+                    reaching_time: m.reaching_time,
+                    stop: r.stop,
+                    stop_description: describe_stop(scn, &r.stop),
+                },
+            );
+            traces.push((key, r.trace));
+        }
+        first = false;
+    }
+    let metrics = MetricsFile {
+        scenario: scn.name.clone(),
+        controllers: entries,
+        infeasible_initial: infeasible,
+    };
+    Ok(RunOutput { metrics, traces })
+}
+
+/// The `trace_*.csv` files in `out` that are not among `written` (file names; left by
+/// an earlier run into the same folder), sorted. An unreadable folder has none.
+pub fn stale_traces(out: &Path, written: &[String]) -> Vec<String> {
+    let Ok(dir) = std::fs::read_dir(out) else {
+        return Vec::new();
+    };
+    let mut stale: Vec<String> = dir
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.starts_with("trace_") && n.ends_with(".csv") && !written.contains(n))
+        .collect();
+    stale.sort();
+    stale
+}
+
+/// A stop reason in words, naming the scenario's tolerance for |g|.
+pub fn describe_stop(scn: &Scenario, stop: &Stop) -> String {
+    match stop {
+        Stop::InputGainTooSmall { .. } => format!(
+            "{} (below plant.g_min = {}): the law cannot cancel the model there",
+            stop.describe(),
+            scn.g_min
+        ),
+        s => s.describe(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_and_file_names() {
+        assert_eq!(entry_key("ppf", &[2.0, -0.3], true), "ppf");
+        assert_eq!(entry_key("ppf", &[2.0, -0.3], false), "ppf@x0=2,-0.3");
+        assert_eq!(file_safe("a b/c@x0=1,2"), "a_b_c@x0=1,2");
+        assert_eq!(trace_file_name("x y"), "trace_x_y.csv");
+    }
+
+    #[test]
+    fn the_paper_scenario_runs_every_controller() {
+        let scn = load("paper-second-order").unwrap();
+        let out = run_scenario(&scn).unwrap();
+        let keys: Vec<&String> = out.metrics.controllers.keys().collect();
+        assert_eq!(keys.len(), scn.controllers.len());
+        assert_eq!(out.traces.len(), keys.len());
+        for ((k, t), key) in out.traces.iter().zip(keys) {
+            assert_eq!(k, key);
+            assert!(!t.is_empty());
+        }
+    }
+}
