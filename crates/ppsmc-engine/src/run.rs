@@ -192,9 +192,9 @@ pub fn run_scenario(scn: &Scenario) -> Result<RunOutput> {
         }
         for def in &scn.controllers {
             let key = entry_key(&def.key, written, first);
-            let r = scn.run(def, *x0).map_err(|e| {
-                Error::Failed(format!("building controller `{}`: {e}", def.key))
-            })?;
+            let r = scn
+                .run(def, *x0)
+                .map_err(|e| Error::Failed(format!("building controller `{}`: {e}", def.key)))?;
             let m = &r.metrics;
             let label = if first {
                 def.label.clone()

@@ -1,1 +1,0 @@
-//! The engine of `ppsmc reproduce` (filled in by the next commit).
