@@ -143,7 +143,7 @@ pub fn check(
     clamped: &Metrics,
 ) -> Vec<Claim> {
     let first_run = fo_cases.iter().find_map(|c| match c {
-        FirstOrderCase::Simulated { run, .. } => Some(run),
+        FirstOrderCase::Simulated { run, .. } => Some(&**run),
         FirstOrderCase::NotSimulated { .. } => None,
     });
     let mut items = vec![infeasible_initial(fo)];

@@ -84,8 +84,8 @@ pub enum FirstOrderCase {
         x0: f64,
         /// The outer gain used (1.001 dbar_xi(xi0)).
         k0: f64,
-        /// The run.
-        run: RunResult,
+        /// The run (boxed: it holds the trace).
+        run: Box<RunResult>,
     },
     /// Outside the envelope at t = 0 (|x0| >= rho0): not simulated.
     NotSimulated {
@@ -268,7 +268,11 @@ fn first_order_cases(fo: &Scenario) -> Result<Vec<FirstOrderCase>> {
         if fo.feasible(x) {
             let k0 = fo.k0(&def.spec, *x);
             let run = fo.run(def, *x).map_err(|e| Error::Failed(e.to_string()))?;
-            cases.push(FirstOrderCase::Simulated { x0: x[0], k0, run });
+            cases.push(FirstOrderCase::Simulated {
+                x0: x[0],
+                k0,
+                run: Box::new(run),
+            });
         } else {
             cases.push(FirstOrderCase::NotSimulated {
                 x0: x[0],

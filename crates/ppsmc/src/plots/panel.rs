@@ -144,84 +144,94 @@ where
     Ok(())
 }
 
-/// Adds a legend entry drawn as a line of `style` (an empty series carries the label).
-pub(super) fn legend_line<'a, DB: DrawingBackend + 'a>(
+/// How a legend entry is drawn.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Mark {
+    /// A short line.
+    Line,
+    /// A filled box.
+    Box,
+    /// A short dashed line.
+    Dashed,
+}
+
+/// How a line is stroked.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Stroke {
+    /// Solid.
+    Solid,
+    /// Dashed (9 px on, 6 px off).
+    Dashed,
+}
+
+/// Adds a legend entry for `label` drawn as `mark` in `style` (an empty series carries
+/// the label).
+pub(super) fn legend_entry<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     label: &str,
     style: ShapeStyle,
+    mark: Mark,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
-    chart
+    let entry = chart
         .draw_series(LineSeries::new(Vec::<(f64, f64)>::new(), style))?
-        .label(label)
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 26, y)], style));
-    Ok(())
-}
-
-/// Adds a legend entry drawn as a filled box.
-pub(super) fn legend_box<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
-    label: &str,
-    fill: ShapeStyle,
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    chart
-        .draw_series(LineSeries::new(Vec::<(f64, f64)>::new(), fill))?
-        .label(label)
-        .legend(move |(x, y)| Rectangle::new([(x, y - 7), (x + 26, y + 7)], fill));
-    Ok(())
-}
-
-/// Adds a legend entry drawn as a dashed line.
-pub(super) fn legend_dashed<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
-    label: &str,
-    style: ShapeStyle,
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    chart
-        .draw_series(LineSeries::new(Vec::<(f64, f64)>::new(), style))?
-        .label(label)
-        .legend(move |(x, y)| {
-            EmptyElement::at((x, y))
-                + PathElement::new(vec![(0, 0), (9, 0)], style)
-                + PathElement::new(vec![(15, 0), (26, 0)], style)
-        });
-    Ok(())
-}
-
-/// Draws each line of `segs` in `style`.
-pub(super) fn draw_lines<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
-    segs: &[Vec<(f64, f64)>],
-    style: ShapeStyle,
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    for seg in segs {
-        chart.draw_series(LineSeries::new(seg.iter().copied(), style))?;
+        .label(label);
+    match mark {
+        Mark::Line => {
+            entry.legend(move |(x, y)| {
+                EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (26, 0)], style)
+            });
+        }
+        Mark::Box => {
+            entry.legend(move |(x, y)| {
+                EmptyElement::at((x, y)) + Rectangle::new([(0, -7), (26, 7)], style)
+            });
+        }
+        Mark::Dashed => {
+            entry.legend(move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(0, 0), (9, 0)], style)
+                    + PathElement::new(vec![(15, 0), (26, 0)], style)
+            });
+        }
     }
     Ok(())
 }
 
-/// Draws each line of `segs` dashed in `style`.
-pub(super) fn draw_dashed<'a, DB: DrawingBackend + 'a>(
+/// Draws each line of `segs` in `style`, solid or dashed.
+pub(super) fn draw_lines<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     segs: &[Vec<(f64, f64)>],
     style: ShapeStyle,
+    stroke: Stroke,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     for seg in segs {
-        chart.draw_series(DashedLineSeries::new(seg.iter().copied(), 9, 6, style))?;
+        let points = seg.iter().copied();
+        match stroke {
+            Stroke::Solid => chart.draw_series(LineSeries::new(points, style))?,
+            Stroke::Dashed => chart.draw_series(DashedLineSeries::new(points, 9, 6, style))?,
+        };
+    }
+    Ok(())
+}
+
+/// Each run's lines (`lines[k]` of `series[k]`) in its colour, with its legend entry.
+pub(super) fn draw_runs<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    series: &[Series<'_>],
+    lines: &[Vec<Vec<(f64, f64)>>],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    for (k, (s, segs)) in series.iter().zip(lines).enumerate() {
+        draw_lines(chart, segs, line_style(k), Stroke::Solid)?;
+        legend_entry(chart, &s.label, line_style(k), Mark::Line)?;
     }
     Ok(())
 }
@@ -246,8 +256,8 @@ where
         .map(|s| s.iter().map(|&(t, r)| (t, -r)).collect())
         .collect();
     let edge = REFERENCE.mix(0.8).stroke_width(1);
-    draw_dashed(chart, &upper, edge)?;
-    draw_dashed(chart, &lower, edge)?;
+    draw_lines(chart, &upper, edge, Stroke::Dashed)?;
+    draw_lines(chart, &lower, edge, Stroke::Dashed)?;
     Ok(())
 }
 
@@ -303,11 +313,9 @@ where
     let (mut chart, pos) = panel(area, text, t_range, y.padded(0.06), &legend)?;
 
     draw_envelope(&mut chart, env)?;
-    legend_box(&mut chart, ENVELOPE_LABEL, ENVELOPE_FILL.mix(0.35).filled())?;
-    for (k, s) in series.iter().enumerate() {
-        draw_lines(&mut chart, &lines[k], line_style(k))?;
-        legend_line(&mut chart, &s.label, line_style(k))?;
-    }
+    let fill = ENVELOPE_FILL.mix(0.35).filled();
+    legend_entry(&mut chart, ENVELOPE_LABEL, fill, Mark::Box)?;
+    draw_runs(&mut chart, series, &lines)?;
     draw_legend(&mut chart, pos)
 }
 
@@ -341,11 +349,9 @@ where
     };
     if y_lo < 0.0 && y_hi > 0.0 {
         let zero = vec![vec![(t_range.0, 0.0), (t_range.1, 0.0)]];
-        draw_lines(&mut chart, &zero, REFERENCE.mix(0.5).stroke_width(1))?;
+        let style = REFERENCE.mix(0.5).stroke_width(1);
+        draw_lines(&mut chart, &zero, style, Stroke::Solid)?;
     }
-    for (k, s) in series.iter().enumerate() {
-        draw_lines(&mut chart, &lines[k], line_style(k))?;
-        legend_line(&mut chart, &s.label, line_style(k))?;
-    }
+    draw_runs(&mut chart, series, &lines)?;
     draw_legend(&mut chart, pos)
 }

@@ -6,11 +6,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::Series;
-use super::canvas::{Chart, Figure, REFERENCE, colour, line_style};
+use super::canvas::{Chart, Figure, REFERENCE, colour};
 use super::layout::{Extent, extent_of, segments, time_range};
 use super::panel::{
-    LegendSpec, PanelText, draw_dashed, draw_legend, draw_lines, envelope_panel, legend_dashed,
-    legend_line, panel, time_panel, titled,
+    LegendSpec, Mark, PanelText, Stroke, draw_legend, draw_lines, draw_runs, envelope_panel,
+    legend_entry, panel, time_panel, titled,
 };
 use crate::format;
 
@@ -112,12 +112,9 @@ where
         RGBColor(214, 39, 40).mix(0.07).filled(),
     )))?;
     let style = BLACK.stroke_width(2);
-    draw_dashed(&mut chart, &limit, style)?;
-    legend_dashed(&mut chart, LIMIT_LABEL, style)?;
-    for (k, s) in series.iter().enumerate() {
-        draw_lines(&mut chart, &norm[k], line_style(k))?;
-        legend_line(&mut chart, &s.label, line_style(k))?;
-    }
+    draw_lines(&mut chart, &limit, style, Stroke::Dashed)?;
+    legend_entry(&mut chart, LIMIT_LABEL, style, Mark::Dashed)?;
+    draw_runs(&mut chart, series, &norm)?;
     draw_legend(&mut chart, pos)
 }
 
@@ -190,14 +187,11 @@ where
         let style = REFERENCE.mix(0.7).stroke_width(1);
         for &xv in values {
             let seg = vec![vec![(xv, r.start), (xv, r.end)]];
-            draw_dashed(&mut chart, &seg, style)?;
+            draw_lines(&mut chart, &seg, style, Stroke::Dashed)?;
         }
-        legend_dashed(&mut chart, label, style)?;
+        legend_entry(&mut chart, label, style, Mark::Dashed)?;
     }
-    for (k, s) in series.iter().enumerate() {
-        draw_lines(&mut chart, &phase[k], line_style(k))?;
-        legend_line(&mut chart, &s.label, line_style(k))?;
-    }
+    draw_runs(&mut chart, series, &phase)?;
     start_markers(&mut chart, &phase)?;
     draw_legend(&mut chart, pos)
 }

@@ -7,7 +7,9 @@ use plotters::prelude::*;
 
 use super::canvas::{Chart, Figure, colour};
 use super::layout::{Extent, clamp_coord, segments};
-use super::panel::{LegendSpec, PanelText, draw_legend, draw_lines, legend_box, panel, titled};
+use super::panel::{
+    LegendSpec, Mark, PanelText, Stroke, draw_legend, draw_lines, legend_entry, panel, titled,
+};
 
 const BAND_LABEL: &str = "min..max";
 const MEDIAN_LABEL: &str = "median";
@@ -132,8 +134,8 @@ where
         poly.extend(run.iter().rev().map(|&(xv, lo, _)| (xv, lo)));
         chart.draw_series(std::iter::once(Polygon::new(poly, band_fill)))?;
     }
-    draw_lines(chart, edges, band_edge)?;
-    legend_box(chart, BAND_LABEL, blue.mix(0.3).filled())
+    draw_lines(chart, edges, band_edge, Stroke::Solid)?;
+    legend_entry(chart, BAND_LABEL, blue.mix(0.3).filled(), Mark::Box)
 }
 
 /// The median line with a marker at each point, and its legend entry.
@@ -146,7 +148,7 @@ where
 {
     let blue = colour(0);
     let style = blue.stroke_width(2);
-    draw_lines(chart, med, style)?;
+    draw_lines(chart, med, style, Stroke::Solid)?;
     for seg in med {
         chart.draw_series(seg.iter().map(|&p| Circle::new(p, 4, blue.filled())))?;
     }

@@ -16,6 +16,35 @@ fn trace(n: usize) -> Trace {
     tr
 }
 
+/// The PNG and SVG of the figures `f2`, `f1`, `l` and `h` in `dir` are all written.
+fn assert_four_figures(dir: &std::path::Path) {
+    for name in ["f2", "f1", "l", "h"] {
+        for ext in ["png", "svg"] {
+            let p = with_ext(&dir.join(name), ext);
+            let len = std::fs::metadata(&p).map_or(0, |m| m.len());
+            assert!(len > 1000, "{}: {len} bytes", p.display());
+        }
+    }
+}
+
+/// The longest run of digits and dots in the text content of an SVG (its lines that
+/// are not tags).
+fn longest_number_in_text(svg: &str) -> usize {
+    let mut longest = 0;
+    for line in svg.lines().filter(|l| !l.trim_start().starts_with('<')) {
+        let mut run = 0;
+        for c in line.chars() {
+            run = if c.is_ascii_digit() || c == '.' {
+                run + 1
+            } else {
+                0
+            };
+            longest = longest.max(run);
+        }
+    }
+    longest
+}
+
 #[test]
 fn empty_trace_is_an_error() {
     let dir = std::env::temp_dir().join(format!("ppsmc-plots-empty-{}", std::process::id()));
@@ -66,16 +95,7 @@ fn writes_png_and_svg_and_skips_non_finite() {
         &[vec![1.0, 2.0, 3.0], vec![4.0, f64::NAN, 6.0]],
     )
     .unwrap();
-    for name in ["f2", "f1", "l", "h"] {
-        for ext in ["png", "svg"] {
-            let p = with_ext(&dir.join(name), ext);
-            assert!(
-                std::fs::metadata(&p).unwrap().len() > 1000,
-                "{}",
-                p.display()
-            );
-        }
-    }
+    assert_four_figures(&dir);
     let leftovers: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok())
@@ -238,26 +258,10 @@ fn extreme_values_render_and_finish() {
             &[vec![-f64::MAX, 1e199], vec![f64::MAX, f64::NAN]],
         )
     });
-    for name in ["f2", "f1", "l", "h"] {
-        for ext in ["png", "svg"] {
-            let p = with_ext(&stem.join(name), ext);
-            assert!(
-                std::fs::metadata(&p).unwrap().len() > 1000,
-                "{}",
-                p.display()
-            );
-        }
-    }
+    assert_four_figures(&stem);
     // Tick labels are short: no 90-digit decimals in the vector figure.
     let svg = std::fs::read_to_string(with_ext(&stem.join("f2"), "svg")).unwrap();
-    // Text contents are the lines that are not tags.
-    let longest_number = svg
-        .lines()
-        .filter(|l| !l.trim_start().starts_with('<'))
-        .flat_map(|l| l.split(|c: char| !(c.is_ascii_digit() || c == '.')))
-        .map(str::len)
-        .max()
-        .unwrap_or(0);
+    let longest_number = longest_number_in_text(&svg);
     assert!(
         longest_number < 10,
         "a {longest_number}-character number in a label"
