@@ -403,4 +403,32 @@ mod tests {
         assert_eq!(gap_pct(1.0, 0.0), 0.0);
         assert!((gap_pct(3.0, 2.0) - 50.0).abs() < 1e-12);
     }
+
+    #[test]
+    fn the_paper_experiments_confirm_every_item() {
+        let r = reproduce().unwrap();
+        let names: Vec<&str> = r.readings.iter().map(|r| r.name).collect();
+        assert_eq!(names, ["as_written", "xi_clamped", "certified"]);
+        assert_eq!(r.claims.len(), 5);
+        assert!(r.claims.iter().all(|c| c.confirmed), "{:?}", r.claims);
+        assert!(matches!(
+            r.claims[1].finding,
+            Finding::InnerTube {
+                tube: TubeRun::Left(_),
+                ..
+            }
+        ));
+        let simulated = r
+            .first_order_cases
+            .iter()
+            .filter(|c| matches!(c, FirstOrderCase::Simulated { .. }))
+            .count();
+        assert_eq!((simulated, r.first_order_cases.len()), (1, 3));
+        assert_eq!(r.readings[1].ppf.j_viol, 0.0);
+        assert!(r.readings[0].ppf.j_viol > 0.0);
+        let json = serde_json::to_value(r.table1(&"robustness")).unwrap();
+        assert_eq!(json["paper"]["u_max"], PAPER_U_MAX);
+        assert_eq!(json["readings"][2]["name"], "certified");
+        assert_eq!(json["certified_robustness"], "robustness");
+    }
 }

@@ -3,6 +3,7 @@
 //! place.
 
 use std::ffi::OsString;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -103,20 +104,6 @@ pub(super) fn with_ext(stem: &Path, ext: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// A hidden temporary name beside `target` that keeps `target`'s extension (the bitmap
-/// encoder picks the format from the extension): `dir/.name.png.<pid>.tmp.png`.
-fn tmp_path(target: &Path) -> PathBuf {
-    let name = target
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "figure".into());
-    let ext = target
-        .extension()
-        .map(|e| e.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    target.with_file_name(format!(".{name}.{}.tmp.{ext}", std::process::id()))
-}
-
 /// A figure: one drawing routine for any backend, so that PNG and SVG look the same.
 pub(super) trait Figure {
     /// Draws the whole figure on `root`.
@@ -125,29 +112,53 @@ pub(super) trait Figure {
         DB::ErrorType: 'static;
 }
 
-/// Draws `fig` on a PNG and an SVG backend and moves both files into place.
+/// An exclusively created temporary file with a random name in `dir`, ending in
+/// `suffix`; on Unix with the permissions a new file gets (0o666 less the umask), not
+/// tempfile's 0o600, since figures are meant to be shared like any other output.
+fn temp_in(dir: &Path, suffix: &str) -> Result<tempfile::NamedTempFile> {
+    let mut b = tempfile::Builder::new();
+    b.prefix(".ppsmc-").suffix(suffix);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    b.tempfile_in(dir)
+        .with_context(|| format!("cannot create a temporary file in {}", dir.display()))
+}
+
+/// Moves the finished temporary file to `target`.
+fn persist(tmp: tempfile::NamedTempFile, target: &Path) -> Result<()> {
+    tmp.persist(target)
+        .map_err(|e| e.error)
+        .with_context(|| format!("cannot write {}", target.display()))?;
+    Ok(())
+}
+
+/// Draws `fig` on a PNG and an SVG backend and moves both files into place. Each is
+/// drawn into a temporary file beside it ([`temp_in`]; the PNG's keeps the `.png`
+/// extension, from which the encoder picks the format) and then renamed, so a reader
+/// never sees a half-written figure.
 pub(super) fn render<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Result<()> {
     ensure_fonts()?;
-    if let Some(dir) = stem.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create folder {}", dir.display()))?;
-    }
+    let dir = match stem.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create folder {}", dir.display()))?;
 
     let png = with_ext(stem, "png");
-    let tmp = tmp_path(&png);
     let drawn = (|| -> Result<()> {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        fig.draw(&root)?;
-        root.present()?;
-        Ok(())
+        let tmp = temp_in(dir, ".tmp.png")?;
+        {
+            let root = BitMapBackend::new(tmp.path(), size).into_drawing_area();
+            fig.draw(&root)?;
+            root.present()?;
+        }
+        persist(tmp, &png)
     })();
-    let moved = drawn.and_then(|()| {
-        std::fs::rename(&tmp, &png).with_context(|| format!("cannot write {}", png.display()))
-    });
-    if let Err(e) = moved {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e.context(format!("rendering {}", png.display())));
-    }
+    drawn.with_context(|| format!("rendering {}", png.display()))?;
 
     let svg = with_ext(stem, "svg");
     let mut text = String::new();
@@ -157,12 +168,9 @@ pub(super) fn render<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Resul
             .with_context(|| format!("rendering {}", svg.display()))?;
         root.present()?;
     }
-    let tmp = tmp_path(&svg);
-    let written = std::fs::write(&tmp, text.as_bytes())
-        .and_then(|()| std::fs::rename(&tmp, &svg))
-        .with_context(|| format!("cannot write {}", svg.display()));
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
+    let mut tmp = temp_in(dir, ".tmp.svg")?;
+    tmp.write_all(text.as_bytes())
+        .and_then(|()| tmp.flush())
+        .with_context(|| format!("cannot write {}", svg.display()))?;
+    persist(tmp, &svg)
 }
