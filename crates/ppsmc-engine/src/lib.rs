@@ -7,7 +7,9 @@
 //! `ppsmc-engine` -> `ppsmc-sim` -> `ppsmc-core`. See `docs/architecture.md`.
 
 pub mod error;
+pub mod montecarlo;
 pub mod output;
 pub mod scenario;
+pub mod sweep;
 
 pub use error::Error;

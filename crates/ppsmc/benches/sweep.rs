@@ -9,7 +9,8 @@
 //! load: it is a benchmark to run by hand, not a test. The same figures for the binary:
 //! `/usr/bin/time -v target/release/ppsmc sweep scenarios/sweeps/scale-100k.toml`.
 
-use ppsmc::sweep::{Sweep, SweepOptions, run_sweep};
+use ppsmc::sweep_cmd::{SweepOptions, run_sweep};
+use ppsmc_engine::sweep::Sweep;
 use std::path::Path;
 use std::process::ExitCode;
 

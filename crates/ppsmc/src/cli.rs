@@ -101,7 +101,7 @@ pub enum Command {
         /// Run only the runs i with i % N == K (0 <= K < N), for a cluster's job array;
         /// join the shard folders with `ppsmc merge`.
         #[arg(long, value_name = "K/N")]
-        shard: Option<crate::sweep::Shard>,
+        shard: Option<ppsmc_engine::sweep::Shard>,
         /// Worker threads [default: one per core]. The results do not depend on it.
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
         threads: Option<u16>,
@@ -184,19 +184,20 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             threads,
             quiet,
         } => {
-            let opts = crate::sweep::SweepOptions {
+            let opts = crate::sweep_cmd::SweepOptions {
                 out,
                 shard,
                 threads: threads.map(usize::from),
                 quiet,
             };
-            let r = crate::sweep::run(&file, &opts)?;
-            crate::sweep::print_report(&r.summary, &r.out, Some((r.runs, r.seconds, r.threads)));
+            let r = crate::sweep_cmd::run(&file, &opts)?;
+            let timing = Some((r.runs, r.seconds, r.threads));
+            crate::sweep_cmd::print_report(&r.summary, &r.out, timing);
             Ok(0)
         }
         Command::Merge { dirs, out } => {
-            let s = crate::sweep::merge(&dirs, &out)?;
-            crate::sweep::print_report(&s, &out, None);
+            let s = crate::sweep_cmd::merge(&dirs, &out)?;
+            crate::sweep_cmd::print_report(&s, &out, None);
             Ok(0)
         }
     }

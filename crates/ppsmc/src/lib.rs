@@ -8,7 +8,7 @@ pub mod output;
 pub mod plots;
 pub mod reproduce;
 pub mod run_cmd;
-pub mod sweep;
+pub mod sweep_cmd;
 pub mod tune;
 
 pub use ppsmc_engine::scenario;

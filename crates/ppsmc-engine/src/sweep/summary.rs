@@ -1,0 +1,408 @@
+//! `summary.json`: aggregates over all runs, per grid point and per axis value, and the
+//! worst run of each metric; the data of the summary figures.
+
+use super::file::{METRICS, Manifest, Stat};
+use super::grid::grid_indices;
+use super::record::{Record, StopCode};
+use crate::montecarlo::DisturbanceDraw;
+use indexmap::IndexMap;
+use serde::Serialize;
+
+/// min / median / mean / max of a metric over a group of runs (`null` when empty).
+#[derive(Debug, Clone, Copy, Serialize, Default, PartialEq)]
+pub struct Agg {
+    /// Smallest.
+    pub min: Option<f64>,
+    /// Median (mean of the two middle values for an even count).
+    pub median: Option<f64>,
+    /// Mean.
+    pub mean: Option<f64>,
+    /// Largest.
+    pub max: Option<f64>,
+}
+
+impl Agg {
+    /// The aggregates of the finite values of `v`.
+    pub fn of(mut v: Vec<f64>) -> Self {
+        v.retain(|x| x.is_finite());
+        if v.is_empty() {
+            return Self::default();
+        }
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = if n % 2 == 1 {
+            v.get(n / 2).copied()
+        } else {
+            match (v.get(n / 2 - 1), v.get(n / 2)) {
+                (Some(a), Some(b)) => Some(0.5 * (a + b)),
+                _ => None,
+            }
+        };
+        Self {
+            min: v.first().copied(),
+            median,
+            mean: Some(mean),
+            max: v.last().copied(),
+        }
+    }
+    /// Statistic `s` (NaN when empty).
+    pub fn stat(&self, s: Stat) -> f64 {
+        match s {
+            Stat::Median => self.median,
+            Stat::Mean => self.mean,
+            Stat::Min => self.min,
+            Stat::Max => self.max,
+        }
+        .unwrap_or(f64::NAN)
+    }
+}
+
+/// Aggregates of a group of runs.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Group {
+    /// Runs in the group.
+    pub runs: u64,
+    /// Runs that reached the horizon.
+    pub completed: u64,
+    /// Runs that reached the horizon with J_viol = 0.
+    pub envelope_held: u64,
+    /// Count per stop reason.
+    pub stops: IndexMap<String, u64>,
+    /// Per metric (J_u, J_peak, J_viol, IAE, ISE, peak_u, reaching_time).
+    pub metrics: IndexMap<String, Agg>,
+}
+
+fn group<'a>(rs: impl Iterator<Item = &'a Record> + Clone) -> Group {
+    let mut stops: IndexMap<String, u64> = IndexMap::new();
+    let (mut runs, mut completed, mut held) = (0, 0, 0);
+    for r in rs.clone() {
+        runs += 1;
+        completed += u64::from(r.stop == StopCode::Horizon);
+        held += u64::from(r.held());
+        *stops.entry(r.stop.name().to_string()).or_default() += 1;
+    }
+    stops.sort_keys();
+    let mut metrics = IndexMap::new();
+    for mn in METRICS {
+        metrics.insert(
+            mn.name().to_string(),
+            Agg::of(rs.clone().map(|r| r.metric(mn)).collect()),
+        );
+    }
+    metrics.insert(
+        "reaching_time".into(),
+        Agg::of(rs.filter_map(|r| r.reaching_time).collect()),
+    );
+    Group {
+        runs,
+        completed,
+        envelope_held: held,
+        stops,
+        metrics,
+    }
+}
+
+/// One value of one axis.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct AxisValue {
+    /// The value.
+    pub value: f64,
+    /// Aggregates over every run with this value.
+    #[serde(flatten)]
+    pub group: Group,
+}
+
+/// One grid point.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct GridPoint {
+    /// Its index.
+    pub grid_point: u64,
+    /// Axis key -> value.
+    pub params: IndexMap<String, f64>,
+    /// Aggregates over its runs.
+    #[serde(flatten)]
+    pub group: Group,
+}
+
+/// The worst run for one metric.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Worst {
+    /// The metric's value.
+    pub value: f64,
+    /// Run index.
+    pub index: u64,
+    /// Grid point.
+    pub grid_point: u64,
+    /// Axis key -> value.
+    pub params: IndexMap<String, f64>,
+    /// Monte Carlo seed of the run.
+    pub seed: Option<u64>,
+    /// Initial state.
+    pub x0: [f64; 2],
+    /// The disturbance drawn: {amplitude, omega, phase} or {bound, tau, seed}.
+    pub disturbance: Option<serde_json::Value>,
+    /// Why it ended.
+    pub stop: String,
+}
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Summary {
+    /// Sweep name.
+    pub sweep: String,
+    /// Base scenario name.
+    pub scenario: String,
+    /// Controller.
+    pub controller: String,
+    /// Runs summarised.
+    pub runs_total: u64,
+    /// Design bound d_max of the base disturbance.
+    pub d_max: f64,
+    /// All runs.
+    pub overall: Group,
+    /// Axis key -> one entry per value.
+    pub axes: IndexMap<String, Vec<AxisValue>>,
+    /// One entry per grid point (empty without a grid).
+    pub grid: Vec<GridPoint>,
+    /// Metric -> its worst run.
+    pub worst_case: IndexMap<String, Worst>,
+}
+
+/// The disturbance of a worst case as `summary.json` writes it.
+fn dist_json(d: DisturbanceDraw) -> serde_json::Value {
+    match d {
+        DisturbanceDraw::Sine {
+            amplitude,
+            omega,
+            phase,
+        } => serde_json::json!({"amplitude": amplitude, "omega": omega, "phase": phase}),
+        DisturbanceDraw::Random { bound, tau, seed } => {
+            serde_json::json!({"bound": bound, "tau": tau, "seed": seed})
+        }
+    }
+}
+
+fn params(m: &Manifest, g: u64) -> IndexMap<String, f64> {
+    m.axes
+        .iter()
+        .zip(grid_indices(&m.axes, g))
+        .map(|(a, i)| (a.key.clone(), a.values.get(i).copied().unwrap_or(f64::NAN)))
+        .collect()
+}
+
+/// The summary of records `recs` (sorted by index) of sweep `m`.
+pub(super) fn summarize(m: &Manifest, recs: &[Record]) -> Summary {
+    let mut axes = IndexMap::new();
+    // Grid point -> per-axis indices, computed once per grid point.
+    let idx: Vec<Vec<usize>> = (0..m.grid_points)
+        .map(|g| grid_indices(&m.axes, g))
+        .collect();
+    for (ai, a) in m.axes.iter().enumerate() {
+        let mut buckets: Vec<Vec<&Record>> = vec![Vec::new(); a.values.len()];
+        for r in recs {
+            if let Some(b) = idx
+                .get(r.grid as usize)
+                .and_then(|v| v.get(ai))
+                .and_then(|&vi| buckets.get_mut(vi))
+            {
+                b.push(r);
+            }
+        }
+        let vals = a
+            .values
+            .iter()
+            .zip(&buckets)
+            .map(|(&value, b)| AxisValue {
+                value,
+                group: group(b.iter().copied()),
+            })
+            .collect();
+        axes.insert(a.key.clone(), vals);
+    }
+    let mut grid = Vec::new();
+    if !m.axes.is_empty() {
+        // Records are sorted by index, so each grid point's runs are contiguous.
+        let mut start = 0;
+        while start < recs.len() {
+            let g = recs.get(start).map(|r| r.grid).unwrap_or(0);
+            let len = recs
+                .get(start..)
+                .unwrap_or(&[])
+                .iter()
+                .take_while(|r| r.grid == g)
+                .count();
+            let slice = recs.get(start..start + len).unwrap_or(&[]);
+            grid.push(GridPoint {
+                grid_point: g,
+                params: params(m, g),
+                group: group(slice.iter()),
+            });
+            start += len.max(1);
+        }
+    }
+    let mut worst_case = IndexMap::new();
+    for mn in METRICS {
+        let w =
+            recs.iter()
+                .filter(|r| r.metric(mn).is_finite())
+                .fold(None::<&Record>, |best, r| match best {
+                    Some(b) if b.metric(mn) >= r.metric(mn) => Some(b),
+                    _ => Some(r),
+                });
+        if let Some(r) = w {
+            worst_case.insert(
+                mn.name().to_string(),
+                Worst {
+                    value: r.metric(mn),
+                    index: r.index,
+                    grid_point: r.grid,
+                    params: params(m, r.grid),
+                    seed: r.seed,
+                    x0: r.x0,
+                    disturbance: r.dist.map(dist_json),
+                    stop: r.stop.name().to_string(),
+                },
+            );
+        }
+    }
+    Summary {
+        sweep: m.name.clone(),
+        scenario: m.scenario.clone(),
+        controller: m.controller.clone(),
+        runs_total: recs.len() as u64,
+        d_max: m.d_max,
+        overall: group(recs.iter()),
+        axes,
+        grid,
+        worst_case,
+    }
+}
+
+/// What a summary figure shows.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FigureKind {
+    /// A metric against one axis: the median line and the min..max band.
+    Line {
+        /// The axis key (x label).
+        x_label: String,
+        /// The metric (y label).
+        y_label: String,
+        /// The axis values.
+        xs: Vec<f64>,
+        /// Median per value.
+        median: Vec<f64>,
+        /// Smallest per value.
+        min: Vec<f64>,
+        /// Largest per value.
+        max: Vec<f64>,
+    },
+    /// A statistic of a metric over two axes.
+    Heatmap {
+        /// The first axis key.
+        x_label: String,
+        /// The second axis key.
+        y_label: String,
+        /// Colour bar label (`<stat> <metric>`).
+        z_label: String,
+        /// First axis values.
+        xs: Vec<f64>,
+        /// Second axis values.
+        ys: Vec<f64>,
+        /// `values[i][j]` at (xs\[i\], ys\[j\]); NaN where there are no runs.
+        values: Vec<Vec<f64>>,
+    },
+}
+
+/// One summary figure: file stem (`summary`, `summary_<k>`), title and data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    /// File name without extension.
+    pub stem: String,
+    /// Title.
+    pub title: String,
+    /// What it shows.
+    pub kind: FigureKind,
+}
+
+/// The summary figures of sweep `m`: none without axes, a line for one axis, a heat map
+/// of `plot.stat` for two, one line per axis (over the other axes) for more.
+pub fn figures(m: &Manifest, s: &Summary) -> Vec<Figure> {
+    let line = |stem: String, a: &super::file::Axis| -> Option<Figure> {
+        let metric = m.plot.metric.name();
+        let vals = s.axes.get(&a.key)?;
+        let get = |f: fn(&Agg) -> Option<f64>| -> Vec<f64> {
+            vals.iter()
+                .map(|v| v.group.metrics.get(metric).and_then(f).unwrap_or(f64::NAN))
+                .collect()
+        };
+        Some(Figure {
+            stem,
+            title: format!(
+                "{}: {metric} against {} ({} runs)",
+                m.name, a.key, s.runs_total
+            ),
+            kind: FigureKind::Line {
+                x_label: a.key.clone(),
+                y_label: metric.to_string(),
+                xs: a.values.clone(),
+                median: get(|g| g.median),
+                min: get(|g| g.min),
+                max: get(|g| g.max),
+            },
+        })
+    };
+    match m.axes.as_slice() {
+        [] => Vec::new(),
+        [a] => line("summary".into(), a).into_iter().collect(),
+        [ax, ay] => vec![heatmap(m, s, ax, ay)],
+        many => many
+            .iter()
+            .enumerate()
+            .filter_map(|(k, a)| line(format!("summary_{k}"), a))
+            .collect(),
+    }
+}
+
+fn heatmap(m: &Manifest, s: &Summary, ax: &super::file::Axis, ay: &super::file::Axis) -> Figure {
+    let metric = m.plot.metric.name();
+    let mut values = vec![vec![f64::NAN; ay.values.len()]; ax.values.len()];
+    for gp in &s.grid {
+        let idx = grid_indices(&m.axes, gp.grid_point);
+        if let (Some(&i), Some(&j)) = (idx.first(), idx.get(1))
+            && let Some(cell) = values.get_mut(i).and_then(|r| r.get_mut(j))
+        {
+            *cell = gp
+                .group
+                .metrics
+                .get(metric)
+                .map(|a| a.stat(m.plot.stat))
+                .unwrap_or(f64::NAN);
+        }
+    }
+    let stat = m.plot.stat.name();
+    Figure {
+        stem: "summary".into(),
+        title: format!("{}: {stat} {metric} ({} runs)", m.name, s.runs_total),
+        kind: FigureKind::Heatmap {
+            x_label: ax.key.clone(),
+            y_label: ay.key.clone(),
+            z_label: format!("{stat} {metric}"),
+            xs: ax.values.clone(),
+            ys: ay.values.clone(),
+            values,
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_even_and_odd_counts() {
+        assert_eq!(Agg::of(vec![3.0, 1.0, 2.0]).median, Some(2.0));
+        assert_eq!(Agg::of(vec![4.0, 1.0, 2.0, 3.0]).median, Some(2.5));
+        assert_eq!(Agg::of(vec![]).median, None);
+    }
+}
