@@ -137,22 +137,14 @@ fn draw_figures(out: &Path, m: &Manifest, s: &Summary) {
 fn draw(out: &Path, f: &Figure) -> Result<()> {
     let stem = out.join(&f.stem);
     match &f.kind {
-        FigureKind::Line {
-            x_label,
-            y_label,
-            xs,
-            median,
-            min,
-            max,
-        } => plots::sweep_line(&stem, &f.title, x_label, y_label, xs, median, min, max),
-        FigureKind::Heatmap {
-            x_label,
-            y_label,
-            z_label,
-            xs,
-            ys,
-            values,
-        } => plots::sweep_heatmap(&stem, &f.title, x_label, y_label, z_label, xs, ys, values),
+        FigureKind::Line(l) => {
+            let (x, y) = (&l.x_label, &l.y_label);
+            plots::sweep_line(&stem, &f.title, x, y, &l.xs, &l.median, &l.min, &l.max)
+        }
+        FigureKind::Heatmap(h) => {
+            let (x, y, z) = (&h.x_label, &h.y_label, &h.z_label);
+            plots::sweep_heatmap(&stem, &f.title, x, y, z, &h.xs, &h.ys, &h.values)
+        }
     }
 }
 

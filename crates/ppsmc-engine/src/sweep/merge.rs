@@ -4,7 +4,7 @@ use super::FORMAT;
 use super::file::Manifest;
 use super::record::Record;
 use super::run::finish;
-use super::runs_csv::{header, parse_row};
+use super::runs_csv::{RowWriter, header, line_at, parse_row, reader};
 use super::summary::Summary;
 use crate::error::{Error, Result};
 use crate::output::{create_out_dir, write_atomic};
@@ -31,8 +31,8 @@ fn merge_err(dir: &Path, message: impl Into<String>) -> Error {
     .into()
 }
 
-/// One shard's rows: (index, the row as written, the record).
-type Rows = Vec<(u64, String, Record)>;
+/// Rows: (index, the record).
+type Rows = Vec<(u64, Record)>;
 
 /// Joins shard folders into `out`: the same `runs.csv`, `summary.json` and `sweep.json`
 /// as the unsharded sweep (the caller draws the figure). Trace files of the shards are
@@ -57,20 +57,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport> {
     let mut m = first.clone();
     m.shard = [0, 1];
     m.runs_in_shard = m.runs_total;
-    let head = header(&m);
-    let mut buf =
-        String::with_capacity(lines.iter().map(|(_, l, _)| l.len() + 1).sum::<usize>() + 256);
-    buf.push_str(&head);
-    buf.push('\n');
-    let mut recs = Vec::with_capacity(lines.len());
-    for (_, l, r) in lines {
-        buf.push_str(&l);
-        buf.push('\n');
-        recs.push(r);
-    }
+    let recs: Vec<Record> = lines.into_iter().map(|(_, r)| r).collect();
     create_out_dir(out)?;
-    write_atomic(&out.join("runs.csv"), buf.as_bytes())?;
-    drop(buf);
+    // Each row written again as the unsharded sweep writes it.
+    let mut w = RowWriter::create(out, &m)?;
+    for r in &recs {
+        w.write(r)?;
+    }
+    w.finish()?;
     for d in dirs {
         for &i in &m.traces {
             let p = d.join(format!("trace_{i}.csv"));
@@ -158,24 +152,23 @@ fn read_rows(d: &Path, m: &Manifest) -> Result<Rows> {
     let csv = d.join("runs.csv");
     let text = std::fs::read_to_string(&csv)
         .map_err(|e| merge_err(d, format!("cannot read runs.csv ({e})")))?;
-    let mut it = text.lines();
-    let h = it.next().unwrap_or_default().to_string();
-    if h != header(m) {
+    let mut records = reader(&text).into_records();
+    let head = records.next().and_then(Result::ok);
+    if head.is_none_or(|h| !h.iter().eq(header(m).iter().map(String::as_str))) {
         return Err(merge_err(d, "runs.csv has an unexpected header"));
     }
     let mut rows = Vec::new();
-    for (ln, l) in it.enumerate() {
-        if l.is_empty() {
-            continue;
-        }
-        let idx: u64 = l
-            .split(',')
-            .next()
+    for row in records {
+        let row = row.map_err(|e| merge_err(&csv, e.to_string()))?;
+        // The line number is only needed for an error message.
+        let line = || row.position().map_or(0, |p| line_at(&text, p.byte()));
+        let idx: u64 = row
+            .get(0)
             .and_then(|s| s.parse().ok())
-            .ok_or_else(|| merge_err(d, format!("runs.csv line {}: bad index", ln + 2)))?;
-        check_index(d, &csv, m, ln + 2, idx)?;
-        let rec = parse_row(m, l).map_err(|e| merge_err(&csv, format!("run {idx}: {e}")))?;
-        rows.push((idx, l.to_string(), rec));
+            .ok_or_else(|| merge_err(d, format!("runs.csv line {}: bad index", line())))?;
+        check_index(d, &csv, m, &line, idx)?;
+        let rec = parse_row(m, &row).map_err(|e| merge_err(&csv, format!("run {idx}: {e}")))?;
+        rows.push((idx, rec));
     }
     if rows.len() as u64 != m.runs_in_shard {
         return Err(merge_err(
@@ -191,13 +184,15 @@ fn read_rows(d: &Path, m: &Manifest) -> Result<Rows> {
 }
 
 /// Run `idx` on line `line` belongs to the shard and to the sweep.
-fn check_index(d: &Path, csv: &Path, m: &Manifest, line: usize, idx: u64) -> Result<()> {
+fn check_index(d: &Path, csv: &Path, m: &Manifest, line: &dyn Fn() -> u64, idx: u64) -> Result<()> {
     if idx % m.shard[1] != m.shard[0] {
         return Err(merge_err(
             d,
             format!(
-                "runs.csv line {line}: run {idx} is not in shard {}/{}",
-                m.shard[0], m.shard[1]
+                "runs.csv line {}: run {idx} is not in shard {}/{}",
+                line(),
+                m.shard[0],
+                m.shard[1]
             ),
         ));
     }
@@ -205,7 +200,8 @@ fn check_index(d: &Path, csv: &Path, m: &Manifest, line: usize, idx: u64) -> Res
         return Err(merge_err(
             csv,
             format!(
-                "line {line}: run {idx} does not exist (the sweep has {} runs)",
+                "line {}: run {idx} does not exist (the sweep has {} runs)",
+                line(),
                 m.runs_total
             ),
         ));
@@ -230,12 +226,8 @@ fn check_coverage(out: &Path, manifests: &[Manifest], lines: &mut Rows) -> Resul
             format!("missing shards: {}", missing.join(", ")),
         ));
     }
-    lines.sort_by_key(|(i, _, _)| *i);
-    if let Some((pos, (i, _, _))) = lines
-        .iter()
-        .enumerate()
-        .find(|(p, (i, _, _))| *i != *p as u64)
-    {
+    lines.sort_by_key(|(i, _)| *i);
+    if let Some((pos, (i, _))) = lines.iter().enumerate().find(|(p, (i, _))| *i != *p as u64) {
         return Err(merge_err(
             out,
             format!("run {pos} is missing or duplicated (found run {i})"),

@@ -137,7 +137,10 @@ pub use load::Sweep;
 pub use merge::{MergeReport, merge};
 pub use record::{Record, StopCode};
 pub use run::{NoProgress, Progress, Shard, SweepOptions, SweepReport, run_sweep};
-pub use summary::{Agg, AxisValue, Figure, FigureKind, GridPoint, Group, Summary, Worst, figures};
+pub use summary::{
+    Agg, AxisValue, Figure, FigureKind, GridPoint, Group, HeatmapFigure, LineFigure, Summary,
+    Worst, figures,
+};
 
 /// Format tag of `sweep.json`.
 pub const FORMAT: &str = "ppsmc-sweep-1";

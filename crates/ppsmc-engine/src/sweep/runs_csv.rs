@@ -1,12 +1,13 @@
-//! The `runs.csv` format: its header, one row per [`Record`], and parsing a row back
-//! (for `merge`).
+//! The `runs.csv` format, through the `csv` crate: the header, one row per [`Record`]
+//! (numbers in Rust's shortest round-trip form, an absent value empty, fields quoted
+//! only when they hold `,`, `"`, `\r` or `\n`, rows ended by `\n`), and parsing a row
+//! back for `merge` (errors name the column).
 
 use super::file::{Manifest, McDisturbance};
 use super::grid::grid_indices;
 use super::record::{Record, StopCode};
 use crate::error::{Error, Result};
 use crate::montecarlo::DisturbanceDraw;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// A number for CSV: shortest round-trip form, empty when not finite.
@@ -22,12 +23,8 @@ fn opt(v: Option<f64>) -> String {
     v.map(num).unwrap_or_default()
 }
 
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
+fn int(v: Option<u64>) -> String {
+    v.map(|v| v.to_string()).unwrap_or_default()
 }
 
 /// Which disturbance columns runs.csv has.
@@ -64,10 +61,10 @@ const METRIC_COLS: [&str; 15] = [
     "stop_t",
 ];
 
-/// The header of runs.csv.
-pub(super) fn header(m: &Manifest) -> String {
+/// The column names of runs.csv.
+pub(super) fn header(m: &Manifest) -> Vec<String> {
     let mut cols: Vec<String> = vec!["index".into(), "grid_point".into(), "mc_run".into()];
-    cols.extend(m.axes.iter().map(|a| csv_field(&a.key)));
+    cols.extend(m.axes.iter().map(|a| a.key.clone()));
     cols.push("seed".into());
     match dist_cols(m) {
         DistCols::Sine => cols.extend(["d_amplitude", "d_omega", "d_phase"].map(String::from)),
@@ -75,81 +72,125 @@ pub(super) fn header(m: &Manifest) -> String {
         DistCols::None => {}
     }
     cols.extend(METRIC_COLS.map(String::from));
-    cols.join(",")
+    cols
 }
 
-pub(super) fn row(m: &Manifest, r: &Record) -> String {
-    let mut s = String::with_capacity(256);
-    let _ = write!(s, "{},{},{}", r.index, r.grid, r.mc);
+/// The cells of run `r`'s row.
+pub(super) fn cells(m: &Manifest, r: &Record) -> Vec<String> {
+    let mut c = Vec::with_capacity(METRIC_COLS.len() + m.axes.len() + 7);
+    c.extend([r.index, r.grid, r.mc].map(|v| v.to_string()));
     for (a, &i) in m.axes.iter().zip(&grid_indices(&m.axes, r.grid)) {
-        let _ = write!(s, ",{}", num(a.values.get(i).copied().unwrap_or(f64::NAN)));
+        c.push(num(a.values.get(i).copied().unwrap_or(f64::NAN)));
     }
-    let _ = write!(s, ",{}", r.seed.map(|v| v.to_string()).unwrap_or_default());
+    c.push(int(r.seed));
     match (dist_cols(m), r.dist) {
         (
             DistCols::Sine,
             Some(DisturbanceDraw::Sine {
-                amplitude: a,
-                omega: w,
-                phase: p,
+                amplitude,
+                omega,
+                phase,
             }),
-        ) => {
-            let _ = write!(s, ",{},{},{}", num(a), num(w), num(p));
-        }
-        (
-            DistCols::Random,
-            Some(DisturbanceDraw::Random {
-                bound: b,
-                tau: t,
-                seed: sd,
-            }),
-        ) => {
-            let _ = write!(s, ",{},{},{sd}", num(b), num(t));
+        ) => c.extend([amplitude, omega, phase].map(num)),
+        (DistCols::Random, Some(DisturbanceDraw::Random { bound, tau, seed })) => {
+            c.extend([num(bound), num(tau), seed.to_string()]);
         }
         (DistCols::None, _) => {}
-        _ => s.push_str(",,,"),
+        _ => c.extend(["", "", ""].map(String::from)),
     }
-    let _ = write!(
-        s,
-        ",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        num(r.x0[0]),
-        num(r.x0[1]),
-        num(r.j_u),
-        num(r.j_peak),
-        num(r.j_viol),
-        num(r.iae),
-        num(r.ise),
-        num(r.peak_u),
-        opt(r.reaching_time),
-        num(r.chattering),
-        num(r.saturated_fraction),
-        r.violations.map(|v| v.to_string()).unwrap_or_default(),
-        opt(r.first_violation),
-        r.stop.name(),
-        opt(r.stop_t)
+    c.extend(
+        [
+            r.x0[0], r.x0[1], r.j_u, r.j_peak, r.j_viol, r.iae, r.ise, r.peak_u,
+        ]
+        .map(num),
     );
-    s
+    c.push(opt(r.reaching_time));
+    c.extend([r.chattering, r.saturated_fraction].map(num));
+    c.push(int(r.violations));
+    c.push(opt(r.first_violation));
+    c.push(r.stop.name().to_string());
+    c.push(opt(r.stop_t));
+    c
 }
 
-/// Splits one CSV line (numbers and words, and quoted header fields) into fields.
-fn split_csv(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            (c, _) => cur.push(c),
-        }
+/// The CSV writer of runs.csv (`\n` line ends, quotes only where needed).
+fn csv_writer<W: std::io::Write>(w: W) -> csv::Writer<W> {
+    csv::WriterBuilder::new()
+        .buffer_capacity(1 << 20)
+        .terminator(csv::Terminator::Any(b'\n'))
+        .quote_style(csv::QuoteStyle::Necessary)
+        .from_writer(w)
+}
+
+/// `runs.csv` streamed row by row into a temporary file of the output folder (created
+/// exclusively, with a random name), renamed to `runs.csv` by [`RowWriter::finish`].
+pub(super) struct RowWriter<'a> {
+    m: &'a Manifest,
+    path: PathBuf,
+    w: csv::Writer<tempfile::NamedTempFile>,
+}
+
+impl<'a> RowWriter<'a> {
+    /// A new `out/runs.csv` with its header written.
+    pub(super) fn create(out: &Path, m: &'a Manifest) -> Result<Self> {
+        let tmp = tempfile::Builder::new()
+            .prefix(".runs.csv.")
+            .suffix(".tmp")
+            .tempfile_in(out)
+            .map_err(|e| Error::io(out, e))?;
+        let mut w = Self {
+            m,
+            path: out.join("runs.csv"),
+            w: csv_writer(tmp),
+        };
+        let h = header(m);
+        w.record(&h)?;
+        Ok(w)
     }
-    out.push(cur);
-    out
+
+    fn record(&mut self, cells: &[String]) -> Result<()> {
+        let path = &self.path;
+        self.w
+            .write_record(cells)
+            .map_err(|e| Error::io(path, std::io::Error::other(e)))
+    }
+
+    /// Appends the row of `r`.
+    pub(super) fn write(&mut self, r: &Record) -> Result<()> {
+        let c = cells(self.m, r);
+        self.record(&c)
+    }
+
+    /// Flushes and renames the file to `runs.csv`.
+    pub(super) fn finish(self) -> Result<()> {
+        let path = self.path;
+        let tmp = self
+            .w
+            .into_inner()
+            .map_err(|e| Error::io(&path, std::io::Error::other(e.error().to_string())))?;
+        tmp.persist(&path).map_err(|e| Error::io(&path, e.error))?;
+        Ok(())
+    }
+}
+
+/// A reader of runs.csv text: every record, the header included, of any length (a row
+/// cut short is refused by [`parse_row`], naming the missing column).
+pub(super) fn reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes())
+}
+
+/// The 1-based line of `text` on which the record that the reader placed at byte
+/// `byte` starts (the reader may place it before the line ends and blank lines that
+/// precede it).
+pub(super) fn line_at(text: &str, byte: u64) -> u64 {
+    let start = usize::try_from(byte).unwrap_or(usize::MAX).min(text.len());
+    let rest = text.get(start..).unwrap_or_default();
+    let skip = rest.len() - rest.trim_start_matches(['\r', '\n']).len();
+    let before = text.get(..start + skip).unwrap_or_default();
+    before.matches('\n').count() as u64 + 1
 }
 
 /// A finite number of a `runs.csv` cell; `None` when empty. `nan`, `inf` and the like
@@ -167,20 +208,46 @@ fn finite_cell(s: &str, what: &str) -> Result<Option<f64>, String> {
     }
 }
 
-/// Parses one `runs.csv` row of sweep `m`; errors name the column.
-pub(super) fn parse_row(m: &Manifest, line: &str) -> Result<Record, String> {
-    let f = split_csv(line);
-    let mut it = f.iter().map(String::as_str);
-    let mut next = |what: &str| it.next().ok_or_else(|| format!("missing column {what}"));
-    let int = |s: &str, what: &str| {
+/// The cells of one row, in order, each taken once and named in errors.
+struct Cells<'r> {
+    it: csv::StringRecordIter<'r>,
+}
+
+impl<'r> Cells<'r> {
+    fn next(&mut self, what: &str) -> Result<&'r str, String> {
+        self.it
+            .next()
+            .ok_or_else(|| format!("missing column {what}"))
+    }
+    fn int(&mut self, what: &str) -> Result<u64, String> {
+        let s = self.next(what)?;
         s.parse::<u64>()
             .map_err(|_| format!("column {what}: `{s}` is not a non-negative integer"))
-    };
-    let flt = |s: &str, what: &str| finite_cell(s, what).map(|v| v.unwrap_or(f64::NAN));
-    let optf = finite_cell;
-    let index = int(next("index")?, "index")?;
-    let grid = int(next("grid_point")?, "grid_point")?;
-    let mc = int(next("mc_run")?, "mc_run")?;
+    }
+    fn opt_int(&mut self, what: &str) -> Result<Option<u64>, String> {
+        match self.next(what)? {
+            "" => Ok(None),
+            s => s
+                .parse::<u64>()
+                .map(Some)
+                .map_err(|_| format!("column {what}: `{s}` is not a non-negative integer")),
+        }
+    }
+    /// A finite number, NaN when empty.
+    fn flt(&mut self, what: &str) -> Result<f64, String> {
+        self.opt(what).map(|v| v.unwrap_or(f64::NAN))
+    }
+    fn opt(&mut self, what: &str) -> Result<Option<f64>, String> {
+        finite_cell(self.next(what)?, what)
+    }
+}
+
+/// Parses one `runs.csv` row of sweep `m`; errors name the column.
+pub(super) fn parse_row(m: &Manifest, row: &csv::StringRecord) -> Result<Record, String> {
+    let mut c = Cells { it: row.iter() };
+    let index = c.int("index")?;
+    let grid = c.int("grid_point")?;
+    let mc = c.int("mc_run")?;
     let rpp = m.runs_per_point.max(1);
     if grid != index / rpp || mc != index % rpp {
         return Err(format!(
@@ -190,7 +257,7 @@ pub(super) fn parse_row(m: &Manifest, line: &str) -> Result<Record, String> {
         ));
     }
     for (a, vi) in m.axes.iter().zip(grid_indices(&m.axes, grid)) {
-        let cell = next(&a.key)?;
+        let cell = c.next(&a.key)?;
         let want = a.values.get(vi).copied().unwrap_or(f64::NAN);
         if finite_cell(cell, &a.key)? != Some(want) {
             return Err(format!(
@@ -200,137 +267,50 @@ pub(super) fn parse_row(m: &Manifest, line: &str) -> Result<Record, String> {
             ));
         }
     }
-    let seed_s = next("seed")?;
-    let seed = if seed_s.is_empty() {
-        None
-    } else {
-        Some(int(seed_s, "seed")?)
-    };
+    let seed = c.opt_int("seed")?;
     let dist = match dist_cols(m) {
         DistCols::Sine => Some(DisturbanceDraw::Sine {
-            amplitude: flt(next("d_amplitude")?, "d_amplitude")?,
-            omega: flt(next("d_omega")?, "d_omega")?,
-            phase: flt(next("d_phase")?, "d_phase")?,
+            amplitude: c.flt("d_amplitude")?,
+            omega: c.flt("d_omega")?,
+            phase: c.flt("d_phase")?,
         }),
         DistCols::Random => Some(DisturbanceDraw::Random {
-            bound: flt(next("d_bound")?, "d_bound")?,
-            tau: flt(next("d_tau")?, "d_tau")?,
-            seed: int(next("d_seed")?, "d_seed")?,
+            bound: c.flt("d_bound")?,
+            tau: c.flt("d_tau")?,
+            seed: c.int("d_seed")?,
         }),
         DistCols::None => None,
     };
-    let x0 = [flt(next("e1_0")?, "e1_0")?, flt(next("e2_0")?, "e2_0")?];
-    let j_u = flt(next("J_u")?, "J_u")?;
-    let j_peak = flt(next("J_peak")?, "J_peak")?;
-    let j_viol = flt(next("J_viol")?, "J_viol")?;
-    let iae = flt(next("IAE")?, "IAE")?;
-    let ise = flt(next("ISE")?, "ISE")?;
-    let peak_u = flt(next("peak_u")?, "peak_u")?;
-    let reaching_time = optf(next("reaching_time")?, "reaching_time")?;
-    let chattering = flt(next("chattering")?, "chattering")?;
-    let saturated_fraction = flt(next("saturated_fraction")?, "saturated_fraction")?;
-    let violations = match next("violation_intervals")? {
-        "" => None,
-        v => Some(int(v, "violation_intervals")?),
-    };
-    let first_violation = optf(next("first_violation_t")?, "first_violation_t")?;
-    let stop_s = next("stop")?;
-    let stop =
-        StopCode::parse(stop_s).ok_or_else(|| format!("column stop: `{stop_s}` is not a stop"))?;
-    let stop_t = optf(next("stop_t")?, "stop_t")?;
-    if it.next().is_some() {
+    let x0 = [c.flt("e1_0")?, c.flt("e2_0")?];
+    // The run's parameters, then its cells in order.
+    let mut rec = Record::infeasible(index, grid, mc, seed, dist, x0);
+    rec.j_u = c.flt("J_u")?;
+    rec.j_peak = c.flt("J_peak")?;
+    rec.j_viol = c.flt("J_viol")?;
+    rec.iae = c.flt("IAE")?;
+    rec.ise = c.flt("ISE")?;
+    rec.peak_u = c.flt("peak_u")?;
+    rec.reaching_time = c.opt("reaching_time")?;
+    rec.chattering = c.flt("chattering")?;
+    rec.saturated_fraction = c.flt("saturated_fraction")?;
+    rec.violations = c.opt_int("violation_intervals")?;
+    rec.first_violation = c.opt("first_violation_t")?;
+    let s = c.next("stop")?;
+    rec.stop = StopCode::parse(s).ok_or_else(|| format!("column stop: `{s}` is not a stop"))?;
+    rec.stop_t = c.opt("stop_t")?;
+    if c.it.next().is_some() {
         return Err("too many columns".into());
     }
-    Ok(Record {
-        index,
-        grid,
-        mc,
-        seed,
-        dist,
-        x0,
-        j_u,
-        j_peak,
-        j_viol,
-        iae,
-        ise,
-        peak_u,
-        reaching_time,
-        chattering,
-        saturated_fraction,
-        violations,
-        first_violation,
-        stop,
-        stop_t,
-    })
+    Ok(rec)
 }
-
-/// `runs.csv` streamed row by row into a temporary file of the output folder (created
-/// exclusively, with a random name), renamed to `runs.csv` by [`RowWriter::finish`].
-pub(super) struct RowWriter<'a> {
-    m: &'a Manifest,
-    path: PathBuf,
-    w: std::io::BufWriter<tempfile::NamedTempFile>,
-}
-
-impl<'a> RowWriter<'a> {
-    /// A new `out/runs.csv` with its header written.
-    pub(super) fn create(out: &Path, m: &'a Manifest) -> Result<Self> {
-        let tmp = tempfile::Builder::new()
-            .prefix(".runs.csv.")
-            .suffix(".tmp")
-            .tempfile_in(out)
-            .map_err(|e| Error::io(out, e))?;
-        let mut w = Self {
-            m,
-            path: out.join("runs.csv"),
-            w: std::io::BufWriter::with_capacity(1 << 20, tmp),
-        };
-        let h = header(m);
-        w.line(&h)?;
-        Ok(w)
-    }
-
-    fn line(&mut self, s: &str) -> Result<()> {
-        use std::io::Write as _;
-        self.w
-            .write_all(s.as_bytes())
-            .and_then(|()| self.w.write_all(b"\n"))
-            .map_err(|e| Error::io(&self.path, e))
-    }
-
-    /// Appends the row of `r`.
-    pub(super) fn write(&mut self, r: &Record) -> Result<()> {
-        let s = row(self.m, r);
-        self.line(&s)
-    }
-
-    /// Flushes and renames the file to `runs.csv`.
-    pub(super) fn finish(self) -> Result<()> {
-        let path = self.path;
-        let tmp = self
-            .w
-            .into_inner()
-            .map_err(|e| Error::io(&path, e.into_error()))?;
-        tmp.persist(&path).map_err(|e| Error::io(&path, e.error))?;
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::FORMAT;
     use super::super::file::{Axis, PlotSpec};
     use super::*;
-    #[test]
-    fn csv_numbers_round_trip() {
-        for v in [0.1, 1e-300, 123456789.125, -2.5e17, 0.0] {
-            assert_eq!(num(v).parse::<f64>().ok(), Some(v));
-        }
-        assert_eq!(num(f64::NAN), "");
-    }
-    #[test]
-    fn runs_csv_rows_refuse_non_finite_numbers_and_round_trip_unsimulated_runs() {
-        let m = Manifest {
+
+    fn test_manifest() -> Manifest {
+        Manifest {
             format: FORMAT.into(),
             name: "t".into(),
             description: String::new(),
@@ -352,22 +332,90 @@ mod tests {
             fingerprint: String::new(),
             shard: [0, 1],
             runs_in_shard: 2,
-        };
+        }
+    }
+
+    /// One row as written (without its line end).
+    fn row(m: &Manifest, r: &Record) -> String {
+        let mut w = csv_writer(Vec::new());
+        assert!(w.write_record(cells(m, r)).is_ok());
+        let bytes = w.into_inner().unwrap_or_default();
+        let text = String::from_utf8(bytes).unwrap_or_default();
+        text.strip_suffix('\n').unwrap_or(&text).to_string()
+    }
+
+    /// Parses one line as `merge` does.
+    fn parse_line(m: &Manifest, line: &str) -> Result<Record, String> {
+        let rec = reader(line).records().next();
+        match rec {
+            Some(Ok(rec)) => parse_row(m, &rec),
+            _ => Err("no record".into()),
+        }
+    }
+
+    #[test]
+    fn csv_numbers_round_trip() {
+        for v in [0.1, 1e-300, 123456789.125, -2.5e17, 0.0] {
+            assert_eq!(num(v).parse::<f64>().ok(), Some(v));
+        }
+        assert_eq!(num(f64::NAN), "");
+    }
+    #[test]
+    fn runs_csv_rows_refuse_non_finite_numbers_and_round_trip_unsimulated_runs() {
+        let m = test_manifest();
         let rec = Record::infeasible(1, 1, 0, None, None, [5.0, 0.0]);
         let line = row(&m, &rec);
         assert_eq!(line, "1,1,0,2.0,,5.0,0.0,,,,,,,,,,,,infeasible_initial,");
-        let back = parse_row(&m, &line).map(|r| (r.stop, r.x0, r.violations));
+        let back = parse_line(&m, &line).map(|r| (r.stop, r.x0, r.violations));
         assert_eq!(back, Ok((StopCode::InfeasibleInitial, [5.0, 0.0], None)));
         let nan = line.replacen(",,,,,,,,,,,,", ",nan,,,,,,,,,,,", 1);
-        let e = parse_row(&m, &nan).err().unwrap_or_default();
+        let e = parse_line(&m, &nan).err().unwrap_or_default();
         assert!(
             e.contains("column J_u") && e.contains("not a finite"),
             "{e}"
         );
         let bad_axis = line.replacen("1,1,0,2.0,", "1,1,0,inf,", 1);
-        let e = parse_row(&m, &bad_axis).err().unwrap_or_default();
+        let e = parse_line(&m, &bad_axis).err().unwrap_or_default();
         assert!(e.contains("column ppf.lambda"), "{e}");
         let cut = &line[..line.len() - 25];
-        assert!(parse_row(&m, cut).is_err_and(|e| e.starts_with("missing column")));
+        assert!(parse_line(&m, cut).is_err_and(|e| e.starts_with("missing column")));
+    }
+
+    #[test]
+    fn header_fields_are_quoted_as_before_and_read_back() {
+        let mut m = test_manifest();
+        m.axes[0].key = "a,\"b\"".into();
+        let mut w = csv_writer(Vec::new());
+        assert!(w.write_record(header(&m)).is_ok());
+        let text = String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default();
+        assert!(
+            text.starts_with("index,grid_point,mc_run,\"a,\"\"b\"\"\",seed,e1_0,"),
+            "{text}"
+        );
+        assert!(text.ends_with(",stop,stop_t\n"), "{text}");
+        let back = reader(&text).records().next().and_then(Result::ok);
+        assert_eq!(
+            back.map(|r| r.iter().map(String::from).collect::<Vec<_>>()),
+            Some(header(&m))
+        );
+    }
+
+    #[test]
+    fn a_file_with_crlf_line_ends_and_blank_lines_reads_row_by_row() {
+        let m = test_manifest();
+        let rec = Record::infeasible(1, 1, 0, None, None, [5.0, 0.0]);
+        let text = format!("{}\r\n\r\n{}\r\n", header(&m).join(","), row(&m, &rec));
+        let rows: Vec<_> = reader(&text).records().filter_map(Result::ok).collect();
+        assert_eq!(rows.len(), 2);
+        let line = rows[1].position().map(|p| line_at(&text, p.byte()));
+        assert_eq!(line, Some(3));
+        let unix = format!("{}\n{}\n", header(&m).join(","), row(&m, &rec));
+        let first = reader(&unix).records().nth(1).and_then(Result::ok);
+        assert_eq!(
+            first.and_then(|r| r.position().map(|p| line_at(&unix, p.byte()))),
+            Some(2)
+        );
+        let back = parse_row(&m, &rows[1]).map(|r| row(&m, &r));
+        assert_eq!(back, Ok(row(&m, &rec)));
     }
 }

@@ -279,39 +279,47 @@ pub(super) fn summarize(m: &Manifest, recs: &[Record]) -> Summary {
     }
 }
 
+/// A metric against one axis: the median line and the min..max band.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LineFigure {
+    /// The axis key (x label).
+    pub x_label: String,
+    /// The metric (y label).
+    pub y_label: String,
+    /// The axis values.
+    pub xs: Vec<f64>,
+    /// Median per value.
+    pub median: Vec<f64>,
+    /// Smallest per value.
+    pub min: Vec<f64>,
+    /// Largest per value.
+    pub max: Vec<f64>,
+}
+
+/// A statistic of a metric over two axes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeatmapFigure {
+    /// The first axis key.
+    pub x_label: String,
+    /// The second axis key.
+    pub y_label: String,
+    /// Colour bar label (`<stat> <metric>`).
+    pub z_label: String,
+    /// First axis values.
+    pub xs: Vec<f64>,
+    /// Second axis values.
+    pub ys: Vec<f64>,
+    /// `values[i][j]` at (xs\[i\], ys\[j\]); NaN where there are no runs.
+    pub values: Vec<Vec<f64>>,
+}
+
 /// What a summary figure shows.
 #[derive(Debug, Clone, PartialEq)]
 pub enum FigureKind {
-    /// A metric against one axis: the median line and the min..max band.
-    Line {
-        /// The axis key (x label).
-        x_label: String,
-        /// The metric (y label).
-        y_label: String,
-        /// The axis values.
-        xs: Vec<f64>,
-        /// Median per value.
-        median: Vec<f64>,
-        /// Smallest per value.
-        min: Vec<f64>,
-        /// Largest per value.
-        max: Vec<f64>,
-    },
-    /// A statistic of a metric over two axes.
-    Heatmap {
-        /// The first axis key.
-        x_label: String,
-        /// The second axis key.
-        y_label: String,
-        /// Colour bar label (`<stat> <metric>`).
-        z_label: String,
-        /// First axis values.
-        xs: Vec<f64>,
-        /// Second axis values.
-        ys: Vec<f64>,
-        /// `values[i][j]` at (xs\[i\], ys\[j\]); NaN where there are no runs.
-        values: Vec<Vec<f64>>,
-    },
+    /// One axis.
+    Line(LineFigure),
+    /// Two axes.
+    Heatmap(HeatmapFigure),
 }
 
 /// One summary figure: file stem (`summary`, `summary_<k>`), title and data.
@@ -342,14 +350,14 @@ pub fn figures(m: &Manifest, s: &Summary) -> Vec<Figure> {
                 "{}: {metric} against {} ({} runs)",
                 m.name, a.key, s.runs_total
             ),
-            kind: FigureKind::Line {
+            kind: FigureKind::Line(LineFigure {
                 x_label: a.key.clone(),
                 y_label: metric.to_string(),
                 xs: a.values.clone(),
                 median: get(|g| g.median),
                 min: get(|g| g.min),
                 max: get(|g| g.max),
-            },
+            }),
         })
     };
     match m.axes.as_slice() {
@@ -384,14 +392,14 @@ fn heatmap(m: &Manifest, s: &Summary, ax: &super::file::Axis, ay: &super::file::
     Figure {
         stem: "summary".into(),
         title: format!("{}: {stat} {metric} ({} runs)", m.name, s.runs_total),
-        kind: FigureKind::Heatmap {
+        kind: FigureKind::Heatmap(HeatmapFigure {
             x_label: ax.key.clone(),
             y_label: ay.key.clone(),
             z_label: format!("{stat} {metric}"),
             xs: ax.values.clone(),
             ys: ay.values.clone(),
             values,
-        },
+        }),
     }
 }
 
