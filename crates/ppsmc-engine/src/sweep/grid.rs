@@ -3,6 +3,7 @@
 
 use super::file::Axis;
 use crate::scenario::{self, Scenario, ScenarioError, ScenarioFile};
+use serde::Deserialize as _;
 
 /// Where errors point: the sweep file's text and name.
 pub(super) struct Ctx<'a> {
@@ -288,6 +289,24 @@ pub(super) fn grid_parse_error(
     }
 }
 
+/// The error of an edited tree that does not deserialise, with its key path: a tree
+/// carries no positions, so the tree is written out and parsed again to locate the key
+/// (on this error path only).
+fn locate_edit_error(tree: &toml::Table, label: &str, e: &toml::de::Error) -> ScenarioError {
+    let typed = || ScenarioError {
+        source_name: label.to_string(),
+        key: None,
+        line: None,
+        message: e.message().trim().to_string(),
+    };
+    match toml::to_string(tree) {
+        Ok(text) => ScenarioFile::parse(&text, label)
+            .err()
+            .unwrap_or_else(typed),
+        Err(_) => typed(),
+    }
+}
+
 /// The validated scenario of grid point `g` (per-axis indices `idx`): the axes' values
 /// written into the base's parsed tree, then validated as a scenario file.
 pub(super) fn point_scenario(
@@ -298,23 +317,47 @@ pub(super) fn point_scenario(
     g: u64,
     idx: &[usize],
 ) -> Result<Scenario, ScenarioError> {
+    let (tree, _) = edited_tree(ctx, base_tree, axes, idx)?;
+    let point = describe_point(axes, idx);
+    let label = format!("{base_source} at grid point {g} ({point})");
+    // The edited tree is deserialised directly; the lines of the edited scenario are not
+    // the user's, so none are given to the validation.
+    let sf = match ScenarioFile::deserialize(toml::Value::Table(tree)) {
+        Ok(sf) => sf,
+        Err(e) => {
+            let (tree, added) = edited_tree(ctx, base_tree, axes, idx)?;
+            let e = locate_edit_error(&tree, &label, &e);
+            return Err(grid_parse_error(
+                ctx,
+                axes,
+                &added,
+                base_source,
+                g,
+                &point,
+                e,
+            ));
+        }
+    };
+    Scenario::from_file(sf, None, &label)
+}
+
+/// The base tree with the values of the grid point written in, and the axes whose last
+/// key the base does not have (added by the edit).
+fn edited_tree<'a>(
+    ctx: &Ctx<'_>,
+    base_tree: &toml::Table,
+    axes: &'a [Axis],
+    idx: &[usize],
+) -> Result<(toml::Table, Vec<&'a Axis>), ScenarioError> {
     let mut tree = base_tree.clone();
-    // Axes whose last key the base does not have (added by the edit).
-    let mut added: Vec<&Axis> = Vec::new();
+    let mut added = Vec::new();
     for (a, &i) in axes.iter().zip(idx) {
         let v = a.values.get(i).copied().unwrap_or(f64::NAN);
         if set_path(&mut tree, &a.key, v).map_err(|m| ctx.err(&["grid", &a.key], m))? {
             added.push(a);
         }
     }
-    let point = describe_point(axes, idx);
-    let label = format!("{base_source} at grid point {g} ({point})");
-    // Parsed from the edited tree's text so that errors name their key; the lines of
-    // that text are not the user's, so they are dropped.
-    let edited = toml::to_string(&tree).map_err(|e| ctx.err(&["grid"], e.to_string()))?;
-    let sf = ScenarioFile::parse(&edited, &label)
-        .map_err(|e| grid_parse_error(ctx, axes, &added, base_source, g, &point, e))?;
-    Scenario::from_file(sf, None, &label)
+    Ok((tree, added))
 }
 
 #[cfg(test)]
@@ -391,5 +434,55 @@ mod tests {
         assert_eq!(set_path(&mut t, "ppf.rho0", 2.0), Ok(false));
         assert_eq!(t["ppf"]["rho0"].as_integer(), Some(2));
         assert_eq!(t["initial"][0][1].as_float(), Some(0.5));
+    }
+
+    fn builtin_tree(name: &str) -> toml::Table {
+        let text = scenario::BUILTIN
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, t)| *t)
+            .unwrap_or_default();
+        toml::from_str(text).unwrap_or_default()
+    }
+
+    #[test]
+    fn an_edited_tree_deserialises_as_its_text_parses() {
+        for (name, _) in scenario::BUILTIN {
+            let mut t = builtin_tree(name);
+            assert!(set_path(&mut t, "ppf.lambda", 1.7).is_ok());
+            assert!(set_path(&mut t, "initial.0.0", 0.5).is_ok());
+            let typed = ScenarioFile::deserialize(toml::Value::Table(t.clone())).ok();
+            let text = toml::to_string(&t).unwrap_or_default();
+            let parsed = ScenarioFile::parse(&text, name).ok();
+            assert!(typed.is_some(), "{name}");
+            assert_eq!(typed, parsed, "{name}");
+        }
+    }
+
+    #[test]
+    fn a_grid_value_of_the_wrong_type_names_its_key() {
+        let mut base = builtin_tree("paper-second-order");
+        let dist: toml::Table =
+            toml::from_str("kind = 'random'\nbound = 0.25\nseed = 3\n").unwrap_or_default();
+        base.insert("disturbance".into(), toml::Value::Table(dist));
+        let text = "[grid]\n\"disturbance.seed\" = [1.5]\n";
+        let ctx = Ctx {
+            text,
+            source: "s.toml",
+        };
+        let axes = vec![Axis {
+            key: "disturbance.seed".into(),
+            values: vec![1.5],
+        }];
+        let e = point_scenario(&ctx, &base, "b.toml", &axes, 0, &[0])
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            e.starts_with("s.toml:2: key `grid.\"disturbance.seed\"`: at grid point 0"),
+            "{e}"
+        );
+        assert!(e.contains("does not fit the base scenario b.toml"), "{e}");
+        assert!(e.contains("expected u64"), "{e}");
     }
 }
