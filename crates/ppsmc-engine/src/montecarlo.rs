@@ -287,4 +287,30 @@ mod tests {
             assert!((1.0..=20.0).contains(&d.uniform([1.0, 20.0])));
         }
     }
+
+    #[test]
+    fn draws_are_the_generator_s_numbers_in_order() {
+        // The sweep's draws, spelled out with the generator.
+        let seed = run_seed(7, 3);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut d = Sampler::new(7).run(3);
+        assert_eq!(d.seed(), seed);
+        let want_a = 0.25 * rng.random::<f64>();
+        assert_eq!(d.uniform([0.0, 0.25]), want_a);
+        let want_e1 = -0.9 * 2.5 + (0.9 * 2.5 - -0.9 * 2.5) * rng.random::<f64>();
+        assert_eq!(d.envelope(0.9, 2.5), want_e1);
+        assert_eq!(d.bits(), rng.random::<u64>());
+        // `ppsmc tune`'s robustness draws of run 4 with seed 1.
+        let mut rng = ChaCha8Rng::seed_from_u64(1 + 4);
+        let mut d = Sampler::sequential(1).run(4);
+        let (m, rho0, e) = (0.8, 2.5, 0.3);
+        assert_eq!(
+            d.symmetric(m * rho0),
+            m * rho0 * (2.0 * rng.random::<f64>() - 1.0)
+        );
+        assert_eq!(d.symmetric(e), e * (2.0 * rng.random::<f64>() - 1.0));
+        assert_eq!(d.affine(1.0, 19.0), 1.0 + 19.0 * rng.random::<f64>());
+        let tau = std::f64::consts::TAU;
+        assert_eq!(d.affine(0.0, tau), tau * rng.random::<f64>());
+    }
 }
