@@ -71,7 +71,7 @@ fn default_out(name: &str, shard: Shard) -> PathBuf {
     }
 }
 
-/// Loads and runs a sweep file, draws its figure and prints the report.
+/// Loads and runs a sweep file and draws its figure (see [`run_sweep`]).
 pub fn run(path: &Path, opts: &SweepOptions) -> Result<SweepReport> {
     let sweep = Sweep::load(path)?;
     run_sweep(&sweep, opts)

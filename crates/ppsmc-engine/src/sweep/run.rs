@@ -221,8 +221,9 @@ pub(super) fn finish(out: &Path, m: &Manifest, recs: &[Record]) -> Result<Summar
 }
 
 impl Sweep {
-    /// Simulates run `i` (metrics only, or also into `trace`).
-    pub(super) fn run_one(&self, i: u64, trace: Option<&mut Trace>) -> Result<Record> {
+    /// Simulates run `i` alone (metrics only, or also into `trace`): the same record as
+    /// in a whole sweep's `runs.csv`.
+    pub fn run_one(&self, i: u64, trace: Option<&mut Trace>) -> Result<Record> {
         let m = &self.manifest;
         let g = i / m.runs_per_point;
         let r = i % m.runs_per_point;
