@@ -7,9 +7,11 @@
 //! `ppsmc-engine` -> `ppsmc-sim` -> `ppsmc-core`. See `docs/architecture.md`.
 
 pub mod error;
+pub mod montecarlo;
 pub mod output;
 pub mod reproduce;
 pub mod run;
 pub mod scenario;
+pub mod sweep;
 
 pub use error::Error;

@@ -1,0 +1,421 @@
+//! The `runs.csv` format, through the `csv` crate: the header, one row per [`Record`]
+//! (numbers in Rust's shortest round-trip form, an absent value empty, fields quoted
+//! only when they hold `,`, `"`, `\r` or `\n`, rows ended by `\n`), and parsing a row
+//! back for `merge` (errors name the column).
+
+use super::file::{Manifest, McDisturbance};
+use super::grid::grid_indices;
+use super::record::{Record, StopCode};
+use crate::error::{Error, Result};
+use crate::montecarlo::DisturbanceDraw;
+use std::path::{Path, PathBuf};
+
+/// A number for CSV: shortest round-trip form, empty when not finite.
+pub(super) fn num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:?}")
+    } else {
+        String::new()
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(num).unwrap_or_default()
+}
+
+fn int(v: Option<u64>) -> String {
+    v.map(|v| v.to_string()).unwrap_or_default()
+}
+
+/// Which disturbance columns runs.csv has.
+#[derive(Clone, Copy, PartialEq)]
+enum DistCols {
+    None,
+    Sine,
+    Random,
+}
+
+fn dist_cols(m: &Manifest) -> DistCols {
+    match m.monte_carlo.as_ref().and_then(|mc| mc.disturbance) {
+        Some(McDisturbance::Sine { .. }) => DistCols::Sine,
+        Some(McDisturbance::Random { .. }) => DistCols::Random,
+        None => DistCols::None,
+    }
+}
+
+const METRIC_COLS: [&str; 15] = [
+    "e1_0",
+    "e2_0",
+    "J_u",
+    "J_peak",
+    "J_viol",
+    "IAE",
+    "ISE",
+    "peak_u",
+    "reaching_time",
+    "chattering",
+    "saturated_fraction",
+    "violation_intervals",
+    "first_violation_t",
+    "stop",
+    "stop_t",
+];
+
+/// The column names of runs.csv.
+pub(super) fn header(m: &Manifest) -> Vec<String> {
+    let mut cols: Vec<String> = vec!["index".into(), "grid_point".into(), "mc_run".into()];
+    cols.extend(m.axes.iter().map(|a| a.key.clone()));
+    cols.push("seed".into());
+    match dist_cols(m) {
+        DistCols::Sine => cols.extend(["d_amplitude", "d_omega", "d_phase"].map(String::from)),
+        DistCols::Random => cols.extend(["d_bound", "d_tau", "d_seed"].map(String::from)),
+        DistCols::None => {}
+    }
+    cols.extend(METRIC_COLS.map(String::from));
+    cols
+}
+
+/// The cells of run `r`'s row.
+pub(super) fn cells(m: &Manifest, r: &Record) -> Vec<String> {
+    let mut c = Vec::with_capacity(METRIC_COLS.len() + m.axes.len() + 7);
+    c.extend([r.index, r.grid, r.mc].map(|v| v.to_string()));
+    for (a, &i) in m.axes.iter().zip(&grid_indices(&m.axes, r.grid)) {
+        c.push(num(a.values.get(i).copied().unwrap_or(f64::NAN)));
+    }
+    c.push(int(r.seed));
+    match (dist_cols(m), r.dist) {
+        (
+            DistCols::Sine,
+            Some(DisturbanceDraw::Sine {
+                amplitude,
+                omega,
+                phase,
+            }),
+        ) => c.extend([amplitude, omega, phase].map(num)),
+        (DistCols::Random, Some(DisturbanceDraw::Random { bound, tau, seed })) => {
+            c.extend([num(bound), num(tau), seed.to_string()]);
+        }
+        (DistCols::None, _) => {}
+        _ => c.extend(["", "", ""].map(String::from)),
+    }
+    c.extend(
+        [
+            r.x0[0], r.x0[1], r.j_u, r.j_peak, r.j_viol, r.iae, r.ise, r.peak_u,
+        ]
+        .map(num),
+    );
+    c.push(opt(r.reaching_time));
+    c.extend([r.chattering, r.saturated_fraction].map(num));
+    c.push(int(r.violations));
+    c.push(opt(r.first_violation));
+    c.push(r.stop.name().to_string());
+    c.push(opt(r.stop_t));
+    c
+}
+
+/// The CSV writer of runs.csv (`\n` line ends, quotes only where needed).
+fn csv_writer<W: std::io::Write>(w: W) -> csv::Writer<W> {
+    csv::WriterBuilder::new()
+        .buffer_capacity(1 << 20)
+        .terminator(csv::Terminator::Any(b'\n'))
+        .quote_style(csv::QuoteStyle::Necessary)
+        .from_writer(w)
+}
+
+/// `runs.csv` streamed row by row into a temporary file of the output folder (created
+/// exclusively, with a random name), renamed to `runs.csv` by [`RowWriter::finish`].
+pub(super) struct RowWriter<'a> {
+    m: &'a Manifest,
+    path: PathBuf,
+    w: csv::Writer<tempfile::NamedTempFile>,
+}
+
+impl<'a> RowWriter<'a> {
+    /// A new `out/runs.csv` with its header written.
+    pub(super) fn create(out: &Path, m: &'a Manifest) -> Result<Self> {
+        let tmp = tempfile::Builder::new()
+            .prefix(".runs.csv.")
+            .suffix(".tmp")
+            .tempfile_in(out)
+            .map_err(|e| Error::io(out, e))?;
+        let mut w = Self {
+            m,
+            path: out.join("runs.csv"),
+            w: csv_writer(tmp),
+        };
+        let h = header(m);
+        w.record(&h)?;
+        Ok(w)
+    }
+
+    fn record(&mut self, cells: &[String]) -> Result<()> {
+        let path = &self.path;
+        self.w
+            .write_record(cells)
+            .map_err(|e| Error::io(path, std::io::Error::other(e)))
+    }
+
+    /// Appends the row of `r`.
+    pub(super) fn write(&mut self, r: &Record) -> Result<()> {
+        let c = cells(self.m, r);
+        self.record(&c)
+    }
+
+    /// Flushes and renames the file to `runs.csv`.
+    pub(super) fn finish(self) -> Result<()> {
+        let path = self.path;
+        let tmp = self
+            .w
+            .into_inner()
+            .map_err(|e| Error::io(&path, std::io::Error::other(e.error().to_string())))?;
+        tmp.persist(&path).map_err(|e| Error::io(&path, e.error))?;
+        Ok(())
+    }
+}
+
+/// A reader of runs.csv text: every record, the header included, of any length (a row
+/// cut short is refused by [`parse_row`], naming the missing column).
+pub(super) fn reader(text: &str) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes())
+}
+
+/// The 1-based line of `text` on which the record that the reader placed at byte
+/// `byte` starts (the reader may place it before the line ends and blank lines that
+/// precede it).
+pub(super) fn line_at(text: &str, byte: u64) -> u64 {
+    let start = usize::try_from(byte).unwrap_or(usize::MAX).min(text.len());
+    let rest = text.get(start..).unwrap_or_default();
+    let skip = rest.len() - rest.trim_start_matches(['\r', '\n']).len();
+    let before = text.get(..start + skip).unwrap_or_default();
+    before.matches('\n').count() as u64 + 1
+}
+
+/// A finite number of a `runs.csv` cell; `None` when empty. `nan`, `inf` and the like
+/// are refused: `runs.csv` writes an absent value as an empty cell.
+fn finite_cell(s: &str, what: &str) -> Result<Option<f64>, String> {
+    if s.is_empty() {
+        return Ok(None);
+    }
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(Some(v)),
+        Ok(_) => Err(format!(
+            "column {what}: `{s}` is not a finite number (an absent value is an empty cell)"
+        )),
+        Err(_) => Err(format!("column {what}: `{s}` is not a number")),
+    }
+}
+
+/// The cells of one row, in order, each taken once and named in errors.
+struct Cells<'r> {
+    it: csv::StringRecordIter<'r>,
+}
+
+impl<'r> Cells<'r> {
+    fn next(&mut self, what: &str) -> Result<&'r str, String> {
+        self.it
+            .next()
+            .ok_or_else(|| format!("missing column {what}"))
+    }
+    fn int(&mut self, what: &str) -> Result<u64, String> {
+        let s = self.next(what)?;
+        s.parse::<u64>()
+            .map_err(|_| format!("column {what}: `{s}` is not a non-negative integer"))
+    }
+    fn opt_int(&mut self, what: &str) -> Result<Option<u64>, String> {
+        match self.next(what)? {
+            "" => Ok(None),
+            s => s
+                .parse::<u64>()
+                .map(Some)
+                .map_err(|_| format!("column {what}: `{s}` is not a non-negative integer")),
+        }
+    }
+    /// A finite number, NaN when empty.
+    fn flt(&mut self, what: &str) -> Result<f64, String> {
+        self.opt(what).map(|v| v.unwrap_or(f64::NAN))
+    }
+    fn opt(&mut self, what: &str) -> Result<Option<f64>, String> {
+        finite_cell(self.next(what)?, what)
+    }
+}
+
+/// Parses one `runs.csv` row of sweep `m`; errors name the column.
+pub(super) fn parse_row(m: &Manifest, row: &csv::StringRecord) -> Result<Record, String> {
+    let mut c = Cells { it: row.iter() };
+    let index = c.int("index")?;
+    let grid = c.int("grid_point")?;
+    let mc = c.int("mc_run")?;
+    let rpp = m.runs_per_point.max(1);
+    if grid != index / rpp || mc != index % rpp {
+        return Err(format!(
+            "columns grid_point, mc_run: {grid}, {mc} should be {}, {} for this run",
+            index / rpp,
+            index % rpp
+        ));
+    }
+    for (a, vi) in m.axes.iter().zip(grid_indices(&m.axes, grid)) {
+        let cell = c.next(&a.key)?;
+        let want = a.values.get(vi).copied().unwrap_or(f64::NAN);
+        if finite_cell(cell, &a.key)? != Some(want) {
+            return Err(format!(
+                "column {}: `{cell}` is not the value {} of grid point {grid}",
+                a.key,
+                num(want)
+            ));
+        }
+    }
+    let seed = c.opt_int("seed")?;
+    let dist = match dist_cols(m) {
+        DistCols::Sine => Some(DisturbanceDraw::Sine {
+            amplitude: c.flt("d_amplitude")?,
+            omega: c.flt("d_omega")?,
+            phase: c.flt("d_phase")?,
+        }),
+        DistCols::Random => Some(DisturbanceDraw::Random {
+            bound: c.flt("d_bound")?,
+            tau: c.flt("d_tau")?,
+            seed: c.int("d_seed")?,
+        }),
+        DistCols::None => None,
+    };
+    let x0 = [c.flt("e1_0")?, c.flt("e2_0")?];
+    // The run's parameters, then its cells in order.
+    let mut rec = Record::infeasible(index, grid, mc, seed, dist, x0);
+    rec.j_u = c.flt("J_u")?;
+    rec.j_peak = c.flt("J_peak")?;
+    rec.j_viol = c.flt("J_viol")?;
+    rec.iae = c.flt("IAE")?;
+    rec.ise = c.flt("ISE")?;
+    rec.peak_u = c.flt("peak_u")?;
+    rec.reaching_time = c.opt("reaching_time")?;
+    rec.chattering = c.flt("chattering")?;
+    rec.saturated_fraction = c.flt("saturated_fraction")?;
+    rec.violations = c.opt_int("violation_intervals")?;
+    rec.first_violation = c.opt("first_violation_t")?;
+    let s = c.next("stop")?;
+    rec.stop = StopCode::parse(s).ok_or_else(|| format!("column stop: `{s}` is not a stop"))?;
+    rec.stop_t = c.opt("stop_t")?;
+    if c.it.next().is_some() {
+        return Err("too many columns".into());
+    }
+    Ok(rec)
+}
+#[cfg(test)]
+mod tests {
+    use super::super::FORMAT;
+    use super::super::file::{Axis, PlotSpec};
+    use super::*;
+
+    fn test_manifest() -> Manifest {
+        Manifest {
+            format: FORMAT.into(),
+            name: "t".into(),
+            description: String::new(),
+            base: "b".into(),
+            scenario: "b".into(),
+            base_fingerprint: String::new(),
+            controller: "c".into(),
+            axes: vec![Axis {
+                key: "ppf.lambda".into(),
+                values: vec![1.0, 2.0],
+            }],
+            monte_carlo: None,
+            traces: vec![],
+            plot: PlotSpec::default(),
+            grid_points: 2,
+            runs_per_point: 1,
+            runs_total: 2,
+            d_max: 0.25,
+            fingerprint: String::new(),
+            shard: [0, 1],
+            runs_in_shard: 2,
+        }
+    }
+
+    /// One row as written (without its line end).
+    fn row(m: &Manifest, r: &Record) -> String {
+        let mut w = csv_writer(Vec::new());
+        assert!(w.write_record(cells(m, r)).is_ok());
+        let bytes = w.into_inner().unwrap_or_default();
+        let text = String::from_utf8(bytes).unwrap_or_default();
+        text.strip_suffix('\n').unwrap_or(&text).to_string()
+    }
+
+    /// Parses one line as `merge` does.
+    fn parse_line(m: &Manifest, line: &str) -> Result<Record, String> {
+        let rec = reader(line).records().next();
+        match rec {
+            Some(Ok(rec)) => parse_row(m, &rec),
+            _ => Err("no record".into()),
+        }
+    }
+
+    #[test]
+    fn csv_numbers_round_trip() {
+        for v in [0.1, 1e-300, 123456789.125, -2.5e17, 0.0] {
+            assert_eq!(num(v).parse::<f64>().ok(), Some(v));
+        }
+        assert_eq!(num(f64::NAN), "");
+    }
+    #[test]
+    fn runs_csv_rows_refuse_non_finite_numbers_and_round_trip_unsimulated_runs() {
+        let m = test_manifest();
+        let rec = Record::infeasible(1, 1, 0, None, None, [5.0, 0.0]);
+        let line = row(&m, &rec);
+        assert_eq!(line, "1,1,0,2.0,,5.0,0.0,,,,,,,,,,,,infeasible_initial,");
+        let back = parse_line(&m, &line).map(|r| (r.stop, r.x0, r.violations));
+        assert_eq!(back, Ok((StopCode::InfeasibleInitial, [5.0, 0.0], None)));
+        let nan = line.replacen(",,,,,,,,,,,,", ",nan,,,,,,,,,,,", 1);
+        let e = parse_line(&m, &nan).err().unwrap_or_default();
+        assert!(
+            e.contains("column J_u") && e.contains("not a finite"),
+            "{e}"
+        );
+        let bad_axis = line.replacen("1,1,0,2.0,", "1,1,0,inf,", 1);
+        let e = parse_line(&m, &bad_axis).err().unwrap_or_default();
+        assert!(e.contains("column ppf.lambda"), "{e}");
+        let cut = &line[..line.len() - 25];
+        assert!(parse_line(&m, cut).is_err_and(|e| e.starts_with("missing column")));
+    }
+
+    #[test]
+    fn header_fields_are_quoted_as_before_and_read_back() {
+        let mut m = test_manifest();
+        m.axes[0].key = "a,\"b\"".into();
+        let mut w = csv_writer(Vec::new());
+        assert!(w.write_record(header(&m)).is_ok());
+        let text = String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default();
+        assert!(
+            text.starts_with("index,grid_point,mc_run,\"a,\"\"b\"\"\",seed,e1_0,"),
+            "{text}"
+        );
+        assert!(text.ends_with(",stop,stop_t\n"), "{text}");
+        let back = reader(&text).records().next().and_then(Result::ok);
+        assert_eq!(
+            back.map(|r| r.iter().map(String::from).collect::<Vec<_>>()),
+            Some(header(&m))
+        );
+    }
+
+    #[test]
+    fn a_file_with_crlf_line_ends_and_blank_lines_reads_row_by_row() {
+        let m = test_manifest();
+        let rec = Record::infeasible(1, 1, 0, None, None, [5.0, 0.0]);
+        let text = format!("{}\r\n\r\n{}\r\n", header(&m).join(","), row(&m, &rec));
+        let rows: Vec<_> = reader(&text).records().filter_map(Result::ok).collect();
+        assert_eq!(rows.len(), 2);
+        let line = rows[1].position().map(|p| line_at(&text, p.byte()));
+        assert_eq!(line, Some(3));
+        let unix = format!("{}\n{}\n", header(&m).join(","), row(&m, &rec));
+        let first = reader(&unix).records().nth(1).and_then(Result::ok);
+        assert_eq!(
+            first.and_then(|r| r.position().map(|p| line_at(&unix, p.byte()))),
+            Some(2)
+        );
+        let back = parse_row(&m, &rows[1]).map(|r| row(&m, &r));
+        assert_eq!(back, Ok(row(&m, &rec)));
+    }
+}
