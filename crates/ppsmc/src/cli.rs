@@ -109,6 +109,15 @@ pub enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// List the built-in scenarios and the shipped scenario and sweep files.
+    List,
+    /// Print the JSON Schema of scenario files (for editors), or with --markdown the
+    /// scenario reference (docs/scenario-reference.md).
+    Schema {
+        /// Print the Markdown reference instead of the JSON Schema.
+        #[arg(long)]
+        markdown: bool,
+    },
     /// Join the shard folders of one sweep into the runs.csv, summary.json and figure
     /// that the unsharded sweep gives.
     Merge {
@@ -146,6 +155,7 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 
 /// Runs a parsed command line; the error carries the exit code.
 pub fn run(cli: Cli) -> Result<u8, Failure> {
+    warn_if_shadowed(&cli.command);
     match cli.command {
         Command::Check { scenario, json } => crate::check::run(&scenario, json),
         Command::Tune {
@@ -195,10 +205,41 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             crate::sweep_cmd::print_report(&r.summary, &r.out, timing);
             Ok(0)
         }
+        Command::List => {
+            print!("{}", crate::list::listing(std::path::Path::new("")));
+            Ok(0)
+        }
+        Command::Schema { markdown } => {
+            if markdown {
+                print!("{}", crate::reference::scenario_reference());
+            } else {
+                print!("{}", crate::reference::schema_json());
+            }
+            Ok(0)
+        }
         Command::Merge { dirs, out } => {
             let s = crate::sweep_cmd::merge(&dirs, &out)?;
             crate::sweep_cmd::print_report(&s, &out, None);
             Ok(0)
         }
+    }
+}
+
+/// A built-in scenario name always means the copy compiled into this build; say so when
+/// the current folder holds an edited `scenarios/NAME.toml`.
+fn warn_if_shadowed(command: &Command) {
+    let name = match command {
+        Command::Check { scenario, .. }
+        | Command::Tune { scenario, .. }
+        | Command::Run { scenario, .. } => scenario,
+        _ => return,
+    };
+    if let Some(path) = scenario::builtin_shadow(name) {
+        eprintln!(
+            "warning: `{name}` is the built-in copy compiled into this ppsmc; {} differs from it. \
+             To use the file, pass its path: {}",
+            path.display(),
+            path.display()
+        );
     }
 }

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod check;
 pub mod cli;
 pub mod format;
+pub mod list;
 pub mod output;
 pub mod plots;
 pub mod reproduce;
