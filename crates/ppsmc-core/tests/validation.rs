@@ -192,6 +192,8 @@ struct Row<T: Real> {
     bad: Vec<(f64, Constraint)>,
 }
 
+// A table with one row per validated parameter: long, but flat data.
+#[allow(clippy::too_many_lines)]
 fn rows<T: Real>() -> Vec<Row<T>> {
     use Constraint::*;
     vec![

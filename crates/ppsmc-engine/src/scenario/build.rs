@@ -71,25 +71,45 @@ pub struct Scenario {
     pub controllers: Vec<ControllerDef>,
 }
 
-fn cfg_err(e: ConfigError, prefix: &str) -> (String, String) {
-    let name = match e.param {
-        Param::GaussLambda => "inner.lambda",
-        Param::A => "inner.a",
-        Param::B => "inner.b",
-        Param::Alpha => "inner.alpha",
+/// The key path, relative to its table, of the scenario key that sets `param`: the
+/// hybrid gain's parameters live under `gain` (the inner law's under `gain.inner`), the
+/// sign's under `sign`.
+fn param_path(param: Param) -> &'static str {
+    match param {
+        Param::K0 => "gain.k0",
+        Param::K1 => "gain.k1",
+        Param::Gamma => "gain.gamma",
+        Param::Eps => "gain.eps",
+        Param::Eps0 => "gain.eps0",
+        Param::GaussLambda => "gain.inner.lambda",
+        Param::A => "gain.inner.a",
+        Param::B => "gain.inner.b",
+        Param::Alpha => "gain.inner.alpha",
         Param::Delta => "sign.delta",
         p => p.name(),
+    }
+}
+
+/// A core validation error as (key path, message); `prefix` is the table the failing
+/// config came from (`ppf`, `plant`, `controllers.NAME`).
+fn cfg_err(e: ConfigError, prefix: &str) -> (String, String) {
+    let path = param_path(e.param);
+    // Outside a controller the gain's parameters cannot occur; keep the bare name.
+    let path = if prefix.starts_with("controllers.") {
+        path
+    } else {
+        path.rsplit('.').next().unwrap_or(path)
     };
     let key = if prefix.is_empty() {
-        name.to_string()
+        path.to_string()
     } else {
-        format!("{prefix}.{name}")
+        format!("{prefix}.{path}")
     };
     let msg = match e.constraint {
         Constraint::SumPositive => "a + b must be > 0".to_string(),
         c => format!(
             "{} {}",
-            name.rsplit('.').next().unwrap_or(name),
+            path.rsplit('.').next().unwrap_or(path),
             c.describe()
         ),
     };
@@ -199,18 +219,7 @@ impl Scenario {
             (key, e.to_string())
         })?;
         let ppf = ExpPpf::new(file.ppf).map_err(|e| cfg_err(e, "ppf"))?;
-        let plant = match &file.plant {
-            PlantSpec::Integrator => BuiltPlant::Integrator(Integrator1),
-            PlantSpec::Oscillator { wn, zeta } => BuiltPlant::Oscillator(
-                OscillatorPlant::new(*wn, *zeta).map_err(|e| cfg_err(e, "plant"))?,
-            ),
-            PlantSpec::FirstOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
-                super::expr::ExprPlant::new(Order::First, f, g, params)?,
-            )),
-            PlantSpec::SecondOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
-                super::expr::ExprPlant::new(Order::Second, f, g, params)?,
-            )),
-        };
+        let plant = build_plant(&file.plant)?;
         let g_min = file.plant.g_min();
         if !(g_min.is_finite() && g_min > 0.0) {
             return Err((
@@ -218,152 +227,16 @@ impl Scenario {
                 format!("g_min must be finite and > 0, got {g_min}"),
             ));
         }
-        let order = plant.order();
-        let dim = match order {
-            Order::First => 1,
-            Order::Second => 2,
-        };
-        if file.initial.is_empty() {
-            return Err((
-                "initial".into(),
-                "at least one initial condition is needed".into(),
-            ));
-        }
-        let mut initial = Vec::new();
-        for (i, x) in file.initial.iter().enumerate() {
-            if x.len() != dim {
-                return Err((
-                    format!("initial.{i}"),
-                    format!(
-                        "initial condition {i} has {} values; a {} plant needs {dim}",
-                        x.len(),
-                        if dim == 1 {
-                            "first-order"
-                        } else {
-                            "second-order"
-                        }
-                    ),
-                ));
-            }
-            if x.iter().any(|v| !v.is_finite()) {
-                return Err((
-                    format!("initial.{i}"),
-                    format!("initial condition {i} must be finite"),
-                ));
-            }
-            let e1 = x.first().copied().unwrap_or(0.0);
-            if !file.allow_infeasible_initial && e1.abs() >= ppf.rho0() {
-                return Err((
-                    format!("initial.{i}"),
-                    format!(
-                        "initial condition {i}: |e1(0)| = {} must be < rho0 = {} (inside the envelope); set allow_infeasible_initial = true to keep it as a reported, unsimulated case",
-                        e1.abs(),
-                        ppf.rho0()
-                    ),
-                ));
-            }
-            let x0 = [e1, x.get(1).copied().unwrap_or(0.0)];
-            if let BuiltPlant::Expr(p) = &plant {
-                let (fv, gv) = p.model(0.0, &x0);
-                if !fv.is_finite() {
-                    return Err((
-                        "plant.f".into(),
-                        format!("f is not finite ({fv}) at initial condition {i}, t = 0"),
-                    ));
-                }
-                if !gv.is_finite() {
-                    return Err((
-                        "plant.g".into(),
-                        format!("g is not finite ({gv}) at initial condition {i}, t = 0"),
-                    ));
-                }
-                if !(gv.abs() >= g_min) {
-                    return Err((
-                        "plant.g".into(),
-                        format!(
-                            "|g| = {} at initial condition {i}, t = 0 is below plant.g_min = {g_min}: the input has no effect there",
-                            gv.abs()
-                        ),
-                    ));
-                }
-            }
-            initial.push(x0);
-        }
+        let initial = initial_states(&file, &plant, &ppf, g_min)?;
         let disturbance = signal(&file.disturbance, "disturbance", sim.t_end)?;
         let d_max = disturbance.bound();
-        if file.controllers.is_empty() {
-            return Err((
-                "controllers".into(),
-                "at least one controller is needed".into(),
-            ));
-        }
-        let mut controllers = Vec::new();
-        for (key, spec) in &file.controllers {
-            let prefix = format!("controllers.{key}");
-            let kind = spec.law;
-            if kind.second_order() != (order == Order::Second) {
-                return Err((
-                    format!("{prefix}.law"),
-                    format!(
-                        "law `{}` needs a {} plant",
-                        kind.name(),
-                        if kind.second_order() {
-                            "second-order"
-                        } else {
-                            "first-order"
-                        }
-                    ),
-                ));
-            }
-            if kind.second_order() && spec.c.is_none() {
-                return Err((
-                    format!("{prefix}.c"),
-                    "c is required for second-order laws".into(),
-                ));
-            }
-            if !kind.second_order() && spec.c.is_some() {
-                return Err((
-                    format!("{prefix}.c"),
-                    "c (the surface slope) is not used by first_order_ppf, whose surface is xi itself; remove it".into(),
-                ));
-            }
-            if let K0Spec::Guideline { guideline } = spec.gain.k0
-                && !(guideline.is_finite() && guideline > 0.0)
-            {
-                return Err((
-                    format!("{prefix}.gain.k0.guideline"),
-                    "guideline must be finite and > 0".into(),
-                ));
-            }
-            // Build once with a valid k0 and the first feasible x0 to check the rules.
-            let x0 = initial
-                .iter()
-                .find(|x| x[0].abs() < ppf.rho0())
-                .copied()
-                .unwrap_or([0.0, 0.0]);
-            let probe = ScenarioParts {
-                ppf,
-                d_max,
-                order,
-                g_min,
-            };
-            probe.law(spec, x0).map_err(|e| {
-                let (k, m) = cfg_err(e, &prefix);
-                let k = k
-                    .replace(&format!("{prefix}.k0"), &format!("{prefix}.gain.k0"))
-                    .replace(&format!("{prefix}.k1"), &format!("{prefix}.gain.k1"))
-                    .replace(&format!("{prefix}.gamma"), &format!("{prefix}.gain.gamma"))
-                    .replace(&format!("{prefix}.eps0"), &format!("{prefix}.gain.eps0"))
-                    .replace(&format!("{prefix}.eps"), &format!("{prefix}.gain.eps"))
-                    .replace(&format!("{prefix}.inner"), &format!("{prefix}.gain.inner"));
-                (k, m)
-            })?;
-            controllers.push(ControllerDef {
-                key: key.clone(),
-                label: spec.label.clone().unwrap_or_else(|| key.clone()),
-                spec: spec.clone(),
-            });
-        }
+        let parts = ScenarioParts {
+            ppf,
+            d_max,
+            order: plant.order(),
+            g_min,
+        };
+        let controllers = controller_defs(&file, &parts, &initial)?;
         Ok(Self {
             name: file.name,
             description: file.description,
@@ -514,4 +387,170 @@ impl ScenarioParts {
         lc.g_min = self.g_min;
         Law::new(spec.law, self.ppf, spec.c.unwrap_or(1.0), lc)
     }
+}
+
+/// The initial states of `file.initial`, each checked against the plant order, the
+/// envelope (unless `allow_infeasible_initial`) and, for expression plants, f and g.
+fn initial_states(
+    file: &ScenarioFile,
+    plant: &BuiltPlant,
+    ppf: &ExpPpf<f64>,
+    g_min: f64,
+) -> Result<Vec<State>, (String, String)> {
+    let order = plant.order();
+    let dim = match order {
+        Order::First => 1,
+        Order::Second => 2,
+    };
+    if file.initial.is_empty() {
+        return Err((
+            "initial".into(),
+            "at least one initial condition is needed".into(),
+        ));
+    }
+    let mut initial = Vec::new();
+    for (i, x) in file.initial.iter().enumerate() {
+        if x.len() != dim {
+            return Err((
+                format!("initial.{i}"),
+                format!(
+                    "initial condition {i} has {} values; a {} plant needs {dim}",
+                    x.len(),
+                    if dim == 1 {
+                        "first-order"
+                    } else {
+                        "second-order"
+                    }
+                ),
+            ));
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err((
+                format!("initial.{i}"),
+                format!("initial condition {i} must be finite"),
+            ));
+        }
+        let e1 = x.first().copied().unwrap_or(0.0);
+        if !file.allow_infeasible_initial && e1.abs() >= ppf.rho0() {
+            return Err((
+                format!("initial.{i}"),
+                format!(
+                    "initial condition {i}: |e1(0)| = {} must be < rho0 = {} (inside the envelope); set allow_infeasible_initial = true to keep it as a reported, unsimulated case",
+                    e1.abs(),
+                    ppf.rho0()
+                ),
+            ));
+        }
+        let x0 = [e1, x.get(1).copied().unwrap_or(0.0)];
+        if let BuiltPlant::Expr(p) = plant {
+            let (fv, gv) = p.model(0.0, &x0);
+            if !fv.is_finite() {
+                return Err((
+                    "plant.f".into(),
+                    format!("f is not finite ({fv}) at initial condition {i}, t = 0"),
+                ));
+            }
+            if !gv.is_finite() {
+                return Err((
+                    "plant.g".into(),
+                    format!("g is not finite ({gv}) at initial condition {i}, t = 0"),
+                ));
+            }
+            if !(gv.abs() >= g_min) {
+                return Err((
+                    "plant.g".into(),
+                    format!(
+                        "|g| = {} at initial condition {i}, t = 0 is below plant.g_min = {g_min}: the input has no effect there",
+                        gv.abs()
+                    ),
+                ));
+            }
+        }
+        initial.push(x0);
+    }
+    Ok(initial)
+}
+
+/// The controllers of `file`, each built once (with a valid k0 and the first feasible
+/// initial state) so that every rule of the core is checked here.
+fn controller_defs(
+    file: &ScenarioFile,
+    parts: &ScenarioParts,
+    initial: &[State],
+) -> Result<Vec<ControllerDef>, (String, String)> {
+    let (order, ppf) = (parts.order, parts.ppf);
+    if file.controllers.is_empty() {
+        return Err((
+            "controllers".into(),
+            "at least one controller is needed".into(),
+        ));
+    }
+    let mut controllers = Vec::new();
+    for (key, spec) in &file.controllers {
+        let prefix = format!("controllers.{key}");
+        let kind = spec.law;
+        if kind.second_order() != (order == Order::Second) {
+            return Err((
+                format!("{prefix}.law"),
+                format!(
+                    "law `{}` needs a {} plant",
+                    kind.name(),
+                    if kind.second_order() {
+                        "second-order"
+                    } else {
+                        "first-order"
+                    }
+                ),
+            ));
+        }
+        if kind.second_order() && spec.c.is_none() {
+            return Err((
+                format!("{prefix}.c"),
+                "c is required for second-order laws".into(),
+            ));
+        }
+        if !kind.second_order() && spec.c.is_some() {
+            return Err((
+                    format!("{prefix}.c"),
+                    "c (the surface slope) is not used by first_order_ppf, whose surface is xi itself; remove it".into(),
+                ));
+        }
+        if let K0Spec::Guideline { guideline } = spec.gain.k0
+            && !(guideline.is_finite() && guideline > 0.0)
+        {
+            return Err((
+                format!("{prefix}.gain.k0.guideline"),
+                "guideline must be finite and > 0".into(),
+            ));
+        }
+        // Build once with a valid k0 and the first feasible x0 to check the rules.
+        let x0 = initial
+            .iter()
+            .find(|x| x[0].abs() < ppf.rho0())
+            .copied()
+            .unwrap_or([0.0, 0.0]);
+        parts.law(spec, x0).map_err(|e| cfg_err(e, &prefix))?;
+        controllers.push(ControllerDef {
+            key: key.clone(),
+            label: spec.label.clone().unwrap_or_else(|| key.clone()),
+            spec: spec.clone(),
+        });
+    }
+    Ok(controllers)
+}
+
+/// The plant of a scenario file.
+fn build_plant(spec: &PlantSpec) -> Result<BuiltPlant, (String, String)> {
+    Ok(match spec {
+        PlantSpec::Integrator => BuiltPlant::Integrator(Integrator1),
+        PlantSpec::Oscillator { wn, zeta } => BuiltPlant::Oscillator(
+            OscillatorPlant::new(*wn, *zeta).map_err(|e| cfg_err(e, "plant"))?,
+        ),
+        PlantSpec::FirstOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
+            super::expr::ExprPlant::new(Order::First, f, g, params)?,
+        )),
+        PlantSpec::SecondOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
+            super::expr::ExprPlant::new(Order::Second, f, g, params)?,
+        )),
+    })
 }
