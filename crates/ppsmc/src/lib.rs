@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod check;
+pub mod check_cmd;
 pub mod cli;
 pub mod output;
 pub mod plots;
