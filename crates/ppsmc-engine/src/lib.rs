@@ -10,5 +10,6 @@ pub mod analysis;
 pub mod error;
 pub mod output;
 pub mod scenario;
+pub mod tune;
 
 pub use error::Error;

@@ -539,7 +539,11 @@ fn premises_text(b: &analysis::Bound) -> String {
 /// What a bound's simulated value is, and its caveats.
 fn bound_detail(b: &analysis::Bound) -> String {
     let f: &BoundFacts = &b.facts;
-    let w = if f.premises.first_order { "|xi|" } else { "|s|" };
+    let w = if f.premises.first_order {
+        "|xi|"
+    } else {
+        "|s|"
+    };
     let target = num(Some(f.r_target));
     let what_in = format!(
         "time from tube entry to {w} <= {target} (min(residual radius, eps), at least one step's motion dt (G_in + dbar))"

@@ -40,8 +40,8 @@ pub enum Command {
         scenario: String,
         /// What to minimise: iae (int |e1| dt) or ju (int u^2 dt), summed over the
         /// scenario's initial conditions.
-        #[arg(long, value_enum, default_value_t = crate::tune::Objective::Iae)]
-        objective: crate::tune::Objective,
+        #[arg(long, value_enum, default_value_t = crate::tune_cmd::ObjectiveArg::Iae)]
+        objective: crate::tune_cmd::ObjectiveArg,
         /// Actuator limit |u| <= U_MAX (default: the template controller's u_max).
         #[arg(long, value_name = "U_MAX")]
         u_max: Option<f64>,
@@ -49,8 +49,8 @@ pub enum Command {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
         /// Search effort: quick (seconds in debug builds), normal, or thorough.
-        #[arg(long, value_enum, default_value_t = crate::tune::Budget::Normal)]
-        budget: crate::tune::Budget,
+        #[arg(long, value_enum, default_value_t = crate::tune_cmd::BudgetArg::Normal)]
+        budget: crate::tune_cmd::BudgetArg,
         /// Runs of the robustness check of the chosen design (0: skip it).
         #[arg(long, default_value_t = 1000)]
         robust_runs: usize,
@@ -147,7 +147,7 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
 /// Runs a parsed command line; the error carries the exit code.
 pub fn run(cli: Cli) -> Result<u8, Failure> {
     match cli.command {
-        Command::Check { scenario, json } => crate::check::run(&scenario, json),
+        Command::Check { scenario, json } => crate::check_cmd::run(&scenario, json),
         Command::Tune {
             scenario,
             objective,
@@ -158,12 +158,13 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             seed,
             allow_saturation,
         } => {
-            let mut o = crate::tune::TuneOptions::with_budget(budget, objective);
+            let mut o =
+                ppsmc_engine::tune::TuneOptions::with_budget(budget.into(), objective.into());
             o.u_max = u_max;
             o.robust_runs = robust_runs;
             o.seed = seed;
             o.allow_saturation = allow_saturation;
-            crate::tune::run(&scenario, &o, out.as_deref())
+            crate::tune_cmd::run(&scenario, &o, out.as_deref())
         }
         Command::Bench { json, quick } => {
             crate::bench::run(json, quick)?;

@@ -11,5 +11,6 @@ pub mod reproduce;
 pub mod run_cmd;
 pub mod sweep;
 pub mod tune;
+pub mod tune_cmd;
 
 pub use ppsmc_engine::scenario;

@@ -173,7 +173,6 @@ pub fn analyse_controller(
     })
 }
 
-
 /// `k0_outer` and `outer_boundary_layer` of a second-order law (x0-independent).
 fn gain_conditions_second(scn: &Scenario, d: &Design) -> Vec<Condition> {
     let cfg = d.cfg();

@@ -379,4 +379,3 @@ pub fn u_bound(scn: &Scenario, d: &Design, cert: &Certificate) -> (f64, bool) {
     }
     (best, sampled)
 }
-

@@ -121,12 +121,10 @@ pub use conditions::{
     ControllerAnalysis, Point, analyse_controller, conditions, dbar_in, dbar_out, feasibility,
     least_gaussian_lambda, least_k0, least_mixed_inner,
 };
-pub use design::{
-    Certificate, Design, barrier_xi_root, certificate, model_bound, sigma, u_bound,
-};
+pub use design::{Certificate, Design, barrier_xi_root, certificate, model_bound, sigma, u_bound};
 pub use types::{
-    Bound, BoundFacts, BoundId, BoundStatus, CheckReport, Condition, ConditionId, Facts,
-    Premise, Relation, RunPremises, RunSummary, Setup,
+    Bound, BoundFacts, BoundId, BoundStatus, CheckReport, Condition, ConditionId, Facts, Premise,
+    Relation, RunPremises, RunSummary, Setup,
 };
 
 use crate::scenario::Scenario;

@@ -559,8 +559,8 @@ impl CheckReport {
     }
     /// The bound `id` (of `controller`, when given).
     pub fn bound(&self, id: BoundId, controller: Option<&str>) -> Option<&Bound> {
-        self.bounds.iter().find(|b| {
-            b.id == id && controller.is_none_or(|k| b.controller.as_deref() == Some(k))
-        })
+        self.bounds
+            .iter()
+            .find(|b| b.id == id && controller.is_none_or(|k| b.controller.as_deref() == Some(k)))
     }
 }
