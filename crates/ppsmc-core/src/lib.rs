@@ -47,6 +47,7 @@ pub mod law;
 pub mod paper;
 pub mod ppf;
 mod real;
+pub mod roots;
 pub mod sign;
 pub mod theory;
 pub mod transform;

@@ -8,6 +8,11 @@
 
 use crate::Real;
 use crate::gain::{HybridGain, InnerLaw};
+use crate::roots;
+
+/// The bisection budget of the residual radii (enough for full precision from any
+/// bracket of one octave, or from [0, eps]).
+const BISECTION_STEPS: usize = 400;
 
 /// T_A <= (W0 - eps0) / (eta0 + k1/2) (`eq:TA`): the time for W = |z| to fall from W0 to
 /// eps0, with eta0 = k0 - dbar. Zero when W0 <= eps0. `None` when eta0 + k1/2 <= 0
@@ -67,21 +72,13 @@ pub fn mixed_power_root<T: Real>(a: T, b: T, gamma: T, alpha: T, dbar: T) -> Opt
     // Bracket the root within one octave [lo, hi = 2 lo] first (doubling up or halving
     // down), so that bisection reaches full precision for roots of any magnitude (a
     // bracket [0, 1] needs ~1100 halvings for a root near 1e-300).
-    let mut hi = T::one();
-    let mut guard = 0;
-    while g(hi) < T::zero() {
-        hi = hi * T::lit(2.0);
-        guard += 1;
-        if guard > 2000 || !hi.is_finite() {
-            return None;
-        }
-    }
+    let mut hi = roots::double_until(T::one(), 2000, |x| !(g(x) < T::zero()))?;
     let mut lo = hi / T::lit(2.0);
     while lo > T::zero() && g(lo) >= T::zero() {
         hi = lo;
         lo = lo / T::lit(2.0);
     }
-    Some(bisect(g, lo, hi))
+    Some(roots::first_ge(g, lo, hi, BISECTION_STEPS))
 }
 
 /// The residual radius of Lemma 1 (`eq:residual_general`):
@@ -100,7 +97,7 @@ pub fn residual_radius<T: Real>(gain: &HybridGain<T>, dbar: T) -> Option<T> {
                 return None;
             }
             let g = |r: T| gain.inner(r) - dbar;
-            Some(bisect(g, T::zero(), eps))
+            Some(roots::first_ge(g, T::zero(), eps, BISECTION_STEPS))
         }
         InnerLaw::Gaussian { .. } => {
             if gain.inner(T::zero()) >= dbar {
@@ -110,21 +107,4 @@ pub fn residual_radius<T: Real>(gain: &HybridGain<T>, dbar: T) -> Option<T> {
             }
         }
     }
-}
-
-/// Bisection for an increasing g with g(lo) <= 0 <= g(hi); returns the upper end of
-/// the final bracket (the smallest representable point with g >= 0, to rounding).
-fn bisect<T: Real, F: Fn(T) -> T>(g: F, mut lo: T, mut hi: T) -> T {
-    for _ in 0..400 {
-        let mid = (lo + hi) / T::lit(2.0);
-        if mid <= lo || mid >= hi {
-            break;
-        }
-        if g(mid) >= T::zero() {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    hi
 }

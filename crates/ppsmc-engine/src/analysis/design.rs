@@ -4,11 +4,17 @@
 use super::AnalysisError;
 use crate::scenario::{BuiltPlant, ControllerDef, Scenario};
 use ppsmc_core::prelude::*;
-use ppsmc_core::theory;
+use ppsmc_core::{roots, theory};
 use ppsmc_sim::prelude::*;
 
 /// 2 / sqrt(pi).
 const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
+
+/// The bisection budget of r*, the residual radius and the barrier root.
+const BISECTION_STEPS: usize = 200;
+
+/// The doublings allowed while bracketing r* or the residual radius from above.
+const MAX_DOUBLINGS: usize = 2000;
 
 /// A controller of a scenario with its validated law parameters (k0 resolved for one
 /// initial condition).
@@ -74,16 +80,8 @@ impl Design {
             return None;
         }
         if !(self.h_out(eps) > dbar) {
-            let mut hi = 2.0 * eps;
-            let mut guard = 0;
-            while !(self.h_out(hi) > dbar) {
-                hi *= 2.0;
-                guard += 1;
-                if guard > 2000 || !hi.is_finite() {
-                    return None;
-                }
-            }
-            return Some(bisect_last_le(|r| self.h_out(r) - dbar, eps, hi));
+            let hi = roots::double_until(2.0 * eps, MAX_DOUBLINGS, |r| self.h_out(r) > dbar)?;
+            return Some(last_le(|r| self.h_out(r) - dbar, eps, hi));
         }
         Some(self.inner_sup_le(dbar))
     }
@@ -96,7 +94,7 @@ impl Design {
         match last {
             None => 0.0,
             Some(i) => match (grid.get(i), grid.get(i + 1)) {
-                (Some(lo), Some(hi)) => bisect_last_le(|r| self.h_in(r) - dbar, *lo, *hi),
+                (Some(lo), Some(hi)) => last_le(|r| self.h_in(r) - dbar, *lo, *hi),
                 _ => eps,
             },
         }
@@ -124,16 +122,10 @@ impl Design {
                 match inner {
                     InnerLaw::MixedPower { .. } => {
                         // The extended inner law G_in(r) sigma(r) increases without bound.
-                        let mut hi = 2.0 * c.eps;
-                        let mut guard = 0;
-                        while !(self.h_in(hi) > dbar) {
-                            hi *= 2.0;
-                            guard += 1;
-                            if guard > 2000 || !hi.is_finite() {
-                                return None;
-                            }
-                        }
-                        Some(bisect_last_le(|r| self.h_in(r) - dbar, c.eps, hi))
+                        let hi = roots::double_until(2.0 * c.eps, MAX_DOUBLINGS, |r| {
+                            self.h_in(r) > dbar
+                        })?;
+                        Some(last_le(|r| self.h_in(r) - dbar, c.eps, hi))
                     }
                     InnerLaw::Gaussian { .. } => None,
                 }
@@ -176,42 +168,19 @@ fn tube_grid(top: f64) -> Vec<f64> {
 }
 
 /// For g(lo) <= 0 < g(hi): the largest point found with g <= 0 (bisection).
-fn bisect_last_le<F: Fn(f64) -> f64>(g: F, mut lo: f64, mut hi: f64) -> f64 {
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if !(mid > lo && mid < hi) {
-            break;
-        }
-        if g(mid) > 0.0 {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    lo
+fn last_le<F: Fn(f64) -> f64>(g: F, lo: f64, hi: f64) -> f64 {
+    roots::last_le(g, lo, hi, BISECTION_STEPS)
 }
 
 /// The unique positive root of c x = s + r erf(x) (barrier certificate); 0 when s = 0
 /// and the root is 0.
 pub fn barrier_xi_root(s: f64, c: f64, r: f64) -> f64 {
     let f = |x: f64| c * x - s - r * psi(x);
-    let mut lo = 0.0;
-    let mut hi = (s + r) / c;
+    let hi = (s + r) / c;
     if !(hi > 0.0 && hi.is_finite()) {
         return if hi.is_finite() { 0.0 } else { f64::INFINITY };
     }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if !(mid > lo && mid < hi) {
-            break;
-        }
-        if f(mid) > 0.0 {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    hi
+    roots::bisect(0.0, hi, BISECTION_STEPS, |x| f(x) > 0.0).1
 }
 
 /// sup |f| and inf |g| of the plant at time t over |e1| <= e1max, |e2| <= e2max, and

@@ -68,6 +68,7 @@ use crate::analysis::{AnalysisError, Design, x0_vec};
 use crate::scenario::{ControllerDef, ControllerSpec, Scenario, ScenarioFile};
 use indexmap::IndexMap;
 use ppsmc_core::prelude::*;
+use ppsmc_core::roots;
 use ppsmc_sim::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
@@ -289,17 +290,9 @@ fn smallest_u_max<'a>(
         }
         lo = u;
     }
-    let smallest = hi.map(|mut h| {
-        for _ in 0..4 {
-            let mid = 0.5 * (lo + h);
-            if found(mid) {
-                h = mid;
-            } else {
-                lo = mid;
-            }
-        }
-        h
-    });
+    // The bracket (lo, h) is at least a factor 1.25 wide: 4 halvings never reach
+    // the point where the midpoint stops being strictly inside.
+    let smallest = hi.map(|h| roots::bisect(lo, h, 4, &mut found).1);
     (smallest, evaluations)
 }
 
