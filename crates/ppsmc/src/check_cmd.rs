@@ -21,8 +21,8 @@ use crate::scenario::{self, Scenario};
 use anyhow::Context;
 use ppsmc_core::prelude::*;
 use ppsmc_engine::analysis::{
-    self, BoundFacts, BoundId, BoundStatus, ConditionId, Facts, Premise, Relation, RunSummary,
-    Setup,
+    self, BoundFacts, BoundId, BoundItem, BoundStatus, ConditionId, ConditionItem, Facts, Premise,
+    Relation,
 };
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -63,13 +63,13 @@ impl Condition {
         Self {
             name: c.name().into(),
             holds: c.holds,
-            lhs: c.lhs,
-            rhs: c.rhs,
+            lhs: c.lhs.value,
+            rhs: c.rhs.value,
             detail: condition_detail(c),
             relation: c.relation,
             margin: c.margin,
-            lhs_name: c.lhs_name.into(),
-            rhs_name: c.rhs_name.into(),
+            lhs_name: c.lhs.name.into(),
+            rhs_name: c.rhs.name.into(),
             equation: c.equation.into(),
             controller: c.controller.clone(),
             x0: c.x0.clone(),
@@ -167,10 +167,10 @@ impl Bound {
             name: b.name().into(),
             bound: b.bound,
             simulated: b.simulated,
-            broken: b.broken,
+            broken: b.broken(),
             status: b.status,
             exceeded: b.exceeded,
-            premises_met: b.premises_met,
+            premises_met: b.premises_met(),
             premises_not_met: b.premises_not_met.iter().map(premise_text).collect(),
             unit: b.unit().into(),
             equation: b.equation.into(),
@@ -183,71 +183,40 @@ impl Bound {
 }
 
 /// The whole evaluation of one scenario, explained (the JSON of `check --json`).
-#[derive(Debug, Clone, Serialize)]
-pub struct CheckReport {
-    /// Scenario name.
-    pub scenario: String,
-    /// The scenario's numbers that the conditions use (the header of the text report).
-    pub setup: Setup,
-    /// Every condition.
-    pub conditions: Vec<Condition>,
-    /// Every bound.
-    pub bounds: Vec<Bound>,
-    /// The simulations behind the bounds.
-    pub runs: Vec<RunSummary>,
+pub type CheckReport = analysis::CheckReport<Condition, Bound>;
+
+impl ConditionItem for Condition {
+    fn item_name(&self) -> &str {
+        &self.name
+    }
+    fn item_holds(&self) -> bool {
+        self.holds
+    }
+    fn item_controller(&self) -> Option<&str> {
+        self.controller.as_deref()
+    }
 }
 
-impl CheckReport {
-    /// The engine's report with its explanations.
-    pub fn of(rep: &analysis::CheckReport) -> Self {
-        Self {
-            scenario: rep.scenario.clone(),
-            setup: rep.setup.clone(),
-            conditions: rep.conditions.iter().map(Condition::of).collect(),
-            bounds: rep.bounds.iter().map(Bound::of).collect(),
-            runs: rep.runs.clone(),
-        }
+impl BoundItem for Bound {
+    fn item_name(&self) -> &str {
+        &self.name
     }
-    /// The conditions that fail.
-    pub fn failed(&self) -> impl Iterator<Item = &Condition> {
-        self.conditions.iter().filter(|c| !c.holds)
+    fn item_status(&self) -> BoundStatus {
+        self.status
     }
-    /// The bounds the simulation broke (premises met and exceeded).
-    pub fn broken(&self) -> impl Iterator<Item = &Bound> {
-        self.bounds.iter().filter(|b| b.broken)
+    fn item_controller(&self) -> Option<&str> {
+        self.controller.as_deref()
     }
-    /// The bounds whose premises fail in their run (never a failure).
-    pub fn not_applicable(&self) -> impl Iterator<Item = &Bound> {
-        self.bounds
-            .iter()
-            .filter(|b| b.status == BoundStatus::NotApplicable)
-    }
-    /// 0 when every condition holds and no bound is broken, 1 otherwise (see the module
-    /// docs, "Exit code").
-    pub fn exit_code(&self) -> u8 {
-        u8::from(self.failed().next().is_some() || self.broken().next().is_some())
-    }
-    /// The condition with this name (and controller, when given) that fails first, or
-    /// else the first one with that name.
-    pub fn condition(&self, name: &str, controller: Option<&str>) -> Option<&Condition> {
-        let m = |c: &&Condition| {
-            c.name == name && controller.is_none_or(|k| c.controller.as_deref() == Some(k))
-        };
-        let mut all = self.conditions.iter().filter(m);
-        let first = all.clone().next();
-        all.find(|c| !c.holds).or(first)
-    }
-    /// The bound with this name (and controller, when given).
-    pub fn bound(&self, name: &str, controller: Option<&str>) -> Option<&Bound> {
-        self.bounds.iter().find(|b| {
-            b.name == name && controller.is_none_or(|k| b.controller.as_deref() == Some(k))
-        })
-    }
+}
+
+/// The engine's report with its explanations.
+pub fn explain(rep: &analysis::CheckReport) -> CheckReport {
+    rep.map(Condition::of, Bound::of)
 }
 
 /// Evaluates scenario `scn` ([`analysis::evaluate`]) and explains the result.
 pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
-    Ok(CheckReport::of(&analysis::evaluate(scn)?))
+    Ok(explain(&analysis::evaluate(scn)?))
 }
 
 /// A number with 5 significant digits, or "none" / "inf".
@@ -349,7 +318,7 @@ fn condition_detail(c: &analysis::Condition) -> String {
             sign_note(sign, sigma_eps)
         ),
         (_, Facts::InnerTube { inner, eps, gamma, g_in_eps, dbar, sign, sigma_eps }) => {
-            inner_tube_detail(c.rhs_name, inner, eps, gamma, (g_in_eps, dbar))
+            inner_tube_detail(c.rhs.name, inner, eps, gamma, (g_in_eps, dbar))
                 + &sign_note(sign, sigma_eps)
         }
         (_, Facts::Residual { sign, inner, r, eps, dbar, dbar_name }) => {

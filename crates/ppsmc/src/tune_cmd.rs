@@ -9,6 +9,7 @@ use anyhow::{Context, anyhow};
 use ppsmc_core::prelude::*;
 use ppsmc_engine::analysis::x0_vec;
 use ppsmc_engine::tune::{Budget, Objective, RobustnessReport, TuneOptions, TuneOutcome, tune};
+use ppsmc_sim::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -71,23 +72,8 @@ pub fn tuned_text(scn: &Scenario, o: &TuneOptions, res: &TuneOutcome) -> anyhow:
         o.seed
     );
     let _ = writeln!(h, "# {}", gains_line(&res.spec));
-    for (x0, m) in scn
-        .initial
-        .iter()
-        .filter(|x| scn.feasible(x))
-        .zip(&res.metrics)
-    {
-        let _ = writeln!(
-            h,
-            "# nominal from {:?}: J_u = {:.4}, J_peak = {:.4}, J_viol = {}, IAE = {:.4}, ISE = {:.4}, peak |u| = {:.4}",
-            x0_vec(scn, x0),
-            m.j_u,
-            m.j_peak,
-            m.j_viol,
-            m.iae,
-            m.ise,
-            m.peak_u
-        );
+    for (x0, m) in nominal(scn, res) {
+        let _ = writeln!(h, "# nominal {}", nominal_text(scn, x0, m));
     }
     if let Some(r) = &res.robustness {
         let _ = writeln!(
@@ -325,24 +311,39 @@ fn print_design(scn: &Scenario, res: &TuneOutcome) {
             "  chosen among the best candidates by a {n}-run robustness check: {p} of {n} kept the envelope"
         );
     }
-    for (x0, m) in scn
-        .initial
-        .iter()
-        .filter(|x| scn.feasible(x))
-        .zip(&res.metrics)
-    {
+    for (x0, m) in nominal(scn, res) {
         println!(
-            "  nominal run from {:?}: J_u = {:.4}, J_peak = {:.4}, J_viol = {}, IAE = {:.4}, ISE = {:.4}, peak |u| = {:.4}, reaching time {}",
-            x0_vec(scn, x0),
-            m.j_u,
-            m.j_peak,
-            m.j_viol,
-            m.iae,
-            m.ise,
-            m.peak_u,
+            "  nominal run {}, reaching time {}",
+            nominal_text(scn, x0, m),
             m.reaching_time
                 .map(|t| format!("{t:.3} s"))
                 .unwrap_or("never".into())
         );
     }
+}
+
+/// The nominal runs of the chosen design: each feasible initial condition with its
+/// metrics.
+fn nominal<'a>(
+    scn: &'a Scenario,
+    res: &'a TuneOutcome,
+) -> impl Iterator<Item = (&'a State, &'a Metrics)> {
+    scn.initial
+        .iter()
+        .filter(|x| scn.feasible(x))
+        .zip(&res.metrics)
+}
+
+/// "from [x0]: J_u = ..., peak |u| = ..." of one nominal run.
+fn nominal_text(scn: &Scenario, x0: &State, m: &Metrics) -> String {
+    format!(
+        "from {:?}: J_u = {:.4}, J_peak = {:.4}, J_viol = {}, IAE = {:.4}, ISE = {:.4}, peak |u| = {:.4}",
+        x0_vec(scn, x0),
+        m.j_u,
+        m.j_peak,
+        m.j_viol,
+        m.iae,
+        m.ise,
+        m.peak_u
+    )
 }

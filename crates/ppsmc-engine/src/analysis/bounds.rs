@@ -153,16 +153,13 @@ impl BoundMaker<'_> {
         exceeded: bool,
         not_met: Vec<Premise>,
     ) -> Bound {
-        let premises_met = not_met.is_empty();
-        let status = BoundStatus::of(bound, exceeded, premises_met);
+        let status = BoundStatus::of(bound, exceeded, not_met.is_empty());
         Bound {
             id,
             bound,
             simulated: simulated.and_then(fin),
-            broken: status == BoundStatus::Broken,
             status,
             exceeded,
-            premises_met,
             premises_not_met: not_met,
             equation: eq,
             controller: Some(self.controller.to_string()),
@@ -309,8 +306,6 @@ fn time_bounds(mk: &BoundMaker<'_>, p: &Point, run: &ProbedRun, dbar_in: f64) ->
     if run.r_target >= eps {
         for b in v.iter_mut().filter(|b| b.id.is_inner_time()) {
             b.status = BoundStatus::NotApplicable;
-            b.broken = false;
-            b.premises_met = false;
             b.premises_not_met.push(Premise::ResidualTarget {
                 target: run.r_target,
                 eps,

@@ -123,8 +123,8 @@ pub use conditions::{
 };
 pub use design::{Certificate, Design, barrier_xi_root, certificate, model_bound, sigma, u_bound};
 pub use types::{
-    Bound, BoundFacts, BoundId, BoundStatus, CheckReport, Condition, ConditionId, Facts, Premise,
-    Relation, RunPremises, RunSummary, Setup,
+    Bound, BoundFacts, BoundId, BoundItem, BoundStatus, CheckReport, Condition, ConditionId,
+    ConditionItem, Facts, Premise, Relation, RunPremises, RunSummary, Setup, Side,
 };
 
 use crate::scenario::Scenario;

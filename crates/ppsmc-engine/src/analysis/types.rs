@@ -211,26 +211,31 @@ pub enum Facts {
     },
 }
 
-/// One condition of the theory, evaluated.
+/// One side of a condition.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Side {
+    /// What it is (`k0`, `d_max`, `G_in(eps) sigma(eps)`, ...).
+    pub name: &'static str,
+    /// Its value (`None` when not finite: unbounded).
+    pub value: Option<f64>,
+}
+
+/// One condition of the theory, evaluated: lhs REL rhs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Condition {
     /// Which condition.
     pub id: ConditionId,
     /// Whether it holds.
     pub holds: bool,
-    /// Left side (`None` when not finite: unbounded).
-    pub lhs: Option<f64>,
-    /// Right side (`None` when not finite: unbounded).
-    pub rhs: Option<f64>,
-    /// lhs REL rhs.
+    /// The left side.
+    pub lhs: Side,
+    /// The right side.
+    pub rhs: Side,
+    /// How the sides must compare.
     pub relation: Relation,
     /// Signed margin: lhs - rhs for > and >=, rhs - lhs for < and <= (`None` when not
     /// finite).
     pub margin: Option<f64>,
-    /// What the left side is.
-    pub lhs_name: &'static str,
-    /// What the right side is.
-    pub rhs_name: &'static str,
     /// The paper's equation label(s) or the note it comes from.
     pub equation: &'static str,
     /// The controller's key (`None` for conditions on the scenario only).
@@ -253,12 +258,16 @@ impl Condition {
         Self {
             id,
             holds: relation.holds(lhs.1, rhs.1),
-            lhs: fin(lhs.1),
-            rhs: fin(rhs.1),
+            lhs: Side {
+                name: lhs.0,
+                value: fin(lhs.1),
+            },
+            rhs: Side {
+                name: rhs.0,
+                value: fin(rhs.1),
+            },
             relation,
             margin: fin(relation.margin(lhs.1, rhs.1)),
-            lhs_name: lhs.0,
-            rhs_name: rhs.0,
             equation,
             controller: None,
             x0: None,
@@ -422,20 +431,17 @@ pub struct BoundFacts {
 pub struct Bound {
     /// Which bound.
     pub id: BoundId,
+    /// `Ok`, `Broken` (premises met, simulation past it), `NotApplicable` (a premise
+    /// fails) or `NoBound`.
+    pub status: BoundStatus,
+    /// The premises that fail in this run.
+    pub premises_not_met: Vec<Premise>,
     /// The bound (`None` when the formula gives none).
     pub bound: Option<f64>,
     /// The simulated counterpart (`None` when not reached or not simulated).
     pub simulated: Option<f64>,
-    /// Whether the simulation exceeds the bound while its premises hold.
-    pub broken: bool,
-    /// `Ok`, `Broken`, `NotApplicable` or `NoBound`.
-    pub status: BoundStatus,
     /// Whether the simulated value is past the bound, whatever the premises.
     pub exceeded: bool,
-    /// Whether every premise of the bound holds in this run.
-    pub premises_met: bool,
-    /// The premises that fail in this run (empty when `premises_met`).
-    pub premises_not_met: Vec<Premise>,
     /// The paper's equation label(s) or note.
     pub equation: &'static str,
     /// The controller's key.
@@ -454,6 +460,15 @@ impl Bound {
     /// Its unit ("s" for times, "" otherwise).
     pub fn unit(&self) -> &'static str {
         if self.id.is_time() { "s" } else { "" }
+    }
+    /// Whether the simulation exceeds the bound while its premises hold (the status
+    /// `Broken`): only then does the bound count against the exit code.
+    pub fn broken(&self) -> bool {
+        self.status == BoundStatus::Broken
+    }
+    /// Whether every premise of the bound holds in this run.
+    pub fn premises_met(&self) -> bool {
+        self.premises_not_met.is_empty()
     }
 }
 
@@ -517,29 +532,97 @@ pub struct Setup {
     pub dt: f64,
 }
 
-/// The whole evaluation of one scenario.
-#[derive(Debug, Clone)]
-pub struct CheckReport {
+/// A condition as a report's lookups see it (the engine's [`Condition`], or a
+/// rendering of it).
+pub trait ConditionItem {
+    /// The condition's name.
+    fn item_name(&self) -> &str;
+    /// Whether it holds.
+    fn item_holds(&self) -> bool;
+    /// The controller it applies to.
+    fn item_controller(&self) -> Option<&str>;
+}
+
+/// A bound as a report's lookups see it (the engine's [`Bound`], or a rendering of it).
+pub trait BoundItem {
+    /// The bound's name.
+    fn item_name(&self) -> &str;
+    /// Its status.
+    fn item_status(&self) -> BoundStatus;
+    /// The controller it applies to.
+    fn item_controller(&self) -> Option<&str>;
+}
+
+impl ConditionItem for Condition {
+    fn item_name(&self) -> &str {
+        self.name()
+    }
+    fn item_holds(&self) -> bool {
+        self.holds
+    }
+    fn item_controller(&self) -> Option<&str> {
+        self.controller.as_deref()
+    }
+}
+
+impl BoundItem for Bound {
+    fn item_name(&self) -> &str {
+        self.name()
+    }
+    fn item_status(&self) -> BoundStatus {
+        self.status
+    }
+    fn item_controller(&self) -> Option<&str> {
+        self.controller.as_deref()
+    }
+}
+
+/// The whole evaluation of one scenario: its conditions `C` and bounds `B` (the
+/// engine's typed [`Condition`] and [`Bound`], or renderings of them, see
+/// [`CheckReport::map`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct CheckReport<C = Condition, B = Bound> {
     /// Scenario name.
     pub scenario: String,
-    /// The scenario's numbers that the conditions use.
+    /// The scenario's numbers that the conditions use (the header of the text report).
     pub setup: Setup,
     /// Every condition.
-    pub conditions: Vec<Condition>,
+    pub conditions: Vec<C>,
     /// Every bound.
-    pub bounds: Vec<Bound>,
+    pub bounds: Vec<B>,
     /// The simulations behind the bounds.
     pub runs: Vec<RunSummary>,
 }
 
-impl CheckReport {
+impl<C, B> CheckReport<C, B> {
+    /// The same report with each condition and bound mapped (e.g. rendered).
+    pub fn map<C2, B2>(&self, fc: impl Fn(&C) -> C2, fb: impl Fn(&B) -> B2) -> CheckReport<C2, B2> {
+        CheckReport {
+            scenario: self.scenario.clone(),
+            setup: self.setup.clone(),
+            conditions: self.conditions.iter().map(fc).collect(),
+            bounds: self.bounds.iter().map(fb).collect(),
+            runs: self.runs.clone(),
+        }
+    }
+}
+
+impl<C: ConditionItem, B: BoundItem> CheckReport<C, B> {
     /// The conditions that fail.
-    pub fn failed(&self) -> impl Iterator<Item = &Condition> {
-        self.conditions.iter().filter(|c| !c.holds)
+    pub fn failed(&self) -> impl Iterator<Item = &C> {
+        self.conditions.iter().filter(|c| !c.item_holds())
     }
     /// The bounds the simulation broke (premises met and exceeded).
-    pub fn broken(&self) -> impl Iterator<Item = &Bound> {
-        self.bounds.iter().filter(|b| b.broken)
+    pub fn broken(&self) -> impl Iterator<Item = &B> {
+        self.bounds
+            .iter()
+            .filter(|b| b.item_status() == BoundStatus::Broken)
+    }
+    /// The bounds whose premises fail in their run (never a failure).
+    pub fn not_applicable(&self) -> impl Iterator<Item = &B> {
+        self.bounds
+            .iter()
+            .filter(|b| b.item_status() == BoundStatus::NotApplicable)
     }
     /// 0 when every condition holds and no bound is broken (premises met and exceeded),
     /// 1 otherwise; bounds whose premises fail (`NotApplicable`) or that have no value
@@ -547,20 +630,20 @@ impl CheckReport {
     pub fn exit_code(&self) -> u8 {
         u8::from(self.failed().next().is_some() || self.broken().next().is_some())
     }
-    /// The condition `id` (of `controller`, when given) that fails first, or else the
-    /// first one.
-    pub fn condition(&self, id: ConditionId, controller: Option<&str>) -> Option<&Condition> {
-        let m = |c: &&Condition| {
-            c.id == id && controller.is_none_or(|k| c.controller.as_deref() == Some(k))
+    /// The condition with this name (and controller, when given) that fails first, or
+    /// else the first one with that name.
+    pub fn condition(&self, name: &str, controller: Option<&str>) -> Option<&C> {
+        let m = |c: &&C| {
+            c.item_name() == name && controller.is_none_or(|k| c.item_controller() == Some(k))
         };
         let mut all = self.conditions.iter().filter(m);
         let first = all.clone().next();
-        all.find(|c| !c.holds).or(first)
+        all.find(|c| !c.item_holds()).or(first)
     }
-    /// The bound `id` (of `controller`, when given).
-    pub fn bound(&self, id: BoundId, controller: Option<&str>) -> Option<&Bound> {
-        self.bounds
-            .iter()
-            .find(|b| b.id == id && controller.is_none_or(|k| b.controller.as_deref() == Some(k)))
+    /// The bound with this name (and controller, when given).
+    pub fn bound(&self, name: &str, controller: Option<&str>) -> Option<&B> {
+        self.bounds.iter().find(|b| {
+            b.item_name() == name && controller.is_none_or(|k| b.item_controller() == Some(k))
+        })
     }
 }
