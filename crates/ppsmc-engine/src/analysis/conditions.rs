@@ -52,9 +52,10 @@ pub fn dbar_out(scn: &Scenario, x0: &State, eps: f64) -> (f64, &'static str) {
 }
 
 /// The least k0 for which `k0_outer` (k0 > dbar) and `outer_boundary_layer`
-/// (G_out(eps) sigma(eps) = (k0 + k1 q) sigma > dbar) hold, with q = eps^gamma /
-/// (eps0^gamma + eps^gamma) and sigma = sigma(eps).
-pub fn least_k0(dbar: f64, sigma_eps: f64, k1: f64, q: f64) -> f64 {
+/// (G_out(eps) sigma(eps) = (k0 + k1 q) sigma(eps) > dbar, with q = eps^gamma /
+/// (eps0^gamma + eps^gamma)) hold, for a gain with k1 and (gamma, eps0, eps).
+pub fn least_k0(dbar: f64, sigma_eps: f64, k1: f64, (gamma, eps0, eps): (f64, f64, f64)) -> f64 {
+    let q = eps.powf(gamma) / (eps0.powf(gamma) + eps.powf(gamma));
     dbar.max(dbar / sigma_eps - k1 * q)
 }
 

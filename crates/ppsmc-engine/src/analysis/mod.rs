@@ -114,6 +114,7 @@
 mod bounds;
 mod conditions;
 mod design;
+mod report;
 mod types;
 
 pub use bounds::{Probe, ProbedRun, bounds, run_summary, simulate_point};
@@ -122,9 +123,10 @@ pub use conditions::{
     least_gaussian_lambda, least_k0, least_mixed_inner,
 };
 pub use design::{Certificate, Design, barrier_xi_root, certificate, model_bound, sigma, u_bound};
+pub use report::{BoundItem, CheckReport, ConditionItem};
 pub use types::{
-    Bound, BoundFacts, BoundId, BoundItem, BoundStatus, CheckReport, Condition, ConditionId,
-    ConditionItem, Facts, Premise, Relation, RunPremises, RunSummary, Setup, Side,
+    Bound, BoundFacts, BoundId, BoundStatus, Condition, ConditionId, Facts, Premise, Relation,
+    RunPremises, RunSummary, Setup, Side,
 };
 
 use crate::scenario::Scenario;

@@ -136,9 +136,8 @@ impl Space<'_> {
         let k1 = round5(20.0 * next().powi(2));
         let eps = round5(lerp_log(g.eps0 / 100.0, g.eps0, next())).min(g.eps0);
         let sig = analysis::sigma(self.sign, eps);
-        let q = eps.powf(g.gamma) / (g.eps0.powf(g.gamma) + eps.powf(g.gamma));
         let dbar_out = self.dbar_out(eps);
-        let k0_min = analysis::least_k0(dbar_out, sig, k1, q).max(0.01);
+        let k0_min = analysis::least_k0(dbar_out, sig, k1, (g.gamma, g.eps0, eps)).max(0.01);
         let k0 = round5(k0_min * (1.0 + lerp_log(0.01, 50.0, next())));
         let dbar_in = analysis::dbar_in(self.scn, eps);
         let m_in = 1.0 + lerp_log(0.01, 50.0, next());
@@ -228,5 +227,143 @@ impl Space<'_> {
             return Err(Reject::Conditions);
         }
         self.simulate(&spec).ok_or(Reject::Simulation)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::Design;
+    use rand::{Rng, SeedableRng};
+
+    /// The filter tune had before it asked the analysis: the conditions re-implemented.
+    fn old_conditions_hold(sp: &Space<'_>, spec: &ControllerSpec) -> bool {
+        let scn = sp.scn;
+        let x0 = sp.x0s[0];
+        let def = ControllerDef {
+            key: "candidate".into(),
+            label: String::new(),
+            spec: spec.clone(),
+        };
+        let Ok(d) = Design::new(scn, &def, x0) else {
+            return false;
+        };
+        let cfg = *d.gain.config();
+        let eps = cfg.eps;
+        let first = scn.order() == Order::First;
+        let rho_inf = scn.ppf.rho_inf();
+        let dbar_in = if first {
+            dbar_xi(eps, scn.d_max, rho_inf)
+        } else {
+            scn.d_max
+        };
+        let dbar_out = if first {
+            sp.x0s
+                .iter()
+                .map(|x| {
+                    let xi0 = xi_from_x(x[0], scn.ppf.rho0()).map_or(0.0, f64::abs);
+                    dbar_xi(xi0.max(eps), scn.d_max, rho_inf)
+                })
+                .fold(0.0, f64::max)
+        } else {
+            scn.d_max
+        };
+        let mut ok = cfg.k0 > dbar_out && d.h_out(eps) > dbar_out && d.h_in(eps) > dbar_in;
+        ok &= d.residual(dbar_in).is_some_and(|r| r <= eps);
+        if spec.law == LawKind::PpfAsWritten {
+            ok &= spec.c.unwrap_or(0.0) >= scn.ppf.sup_neg_rho_dot();
+        }
+        if let InnerLaw::MixedPower { a, b, alpha } = cfg.inner {
+            ok &= ppsmc_core::theory::t_in_mixed(a, b, cfg.gamma, alpha)
+                .is_some_and(|t| t <= scn.sim.t_end);
+        }
+        ok && sp.x0s.iter().all(|x0| {
+            Design::new(scn, &def, *x0)
+                .is_ok_and(|d| analysis::certificate(scn, &d, *x0).peak < 1.0)
+        })
+    }
+
+    fn space(scn: &Scenario) -> Space<'_> {
+        let tmpl = super::super::template(scn).unwrap();
+        let x0s: Vec<State> = scn
+            .initial
+            .iter()
+            .copied()
+            .filter(|x| scn.feasible(x))
+            .collect();
+        let sign = Design::new(scn, tmpl, x0s[0]).unwrap().sign;
+        Space {
+            scn,
+            tmpl: tmpl.spec.clone(),
+            x0s,
+            u_max: tmpl.spec.u_max,
+            sign,
+            objective: Objective::Iae,
+            peak_limit: 1.0,
+            allow_saturation: false,
+        }
+    }
+
+    /// The analysis's conditions accept exactly the candidates the re-implemented ones
+    /// accepted: first and second order, hard and smoothed sign, Gaussian and mixed
+    /// power.
+    #[test]
+    fn the_analysis_filter_is_the_old_filter() {
+        let second = crate::scenario::read_text("paper-second-order").unwrap();
+        let hard_mixed = second.replace(
+            "sign = { kind = \"smooth\", delta = 0.01 }",
+            "sign = { kind = \"hard\" }",
+        );
+        let hard_mixed = hard_mixed.replace(
+            "inner = { kind = \"gaussian\", lambda = 0.9 }",
+            "inner = { kind = \"mixed_power\", a = 0.5, b = 0.5, alpha = 1.5 }",
+        );
+        assert_ne!(hard_mixed, second);
+        let scenarios = [
+            crate::scenario::load("paper-first-order").unwrap(),
+            Scenario::from_text(&second, "second").unwrap(),
+            Scenario::from_text(&hard_mixed, "hard-mixed").unwrap(),
+        ];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for scn in &scenarios {
+            let sp = space(scn);
+            let (mut held, mut failed) = (0, 0);
+            for law in sp.laws() {
+                for _ in 0..150 {
+                    let x: Vec<f64> = (0..sp.dims(law)).map(|_| rng.random::<f64>()).collect();
+                    let spec = sp.spec(law, &x);
+                    // Also the point with its gains scaled (0.3 to 1.3), so that every
+                    // condition fails somewhere.
+                    let mut weak = spec.clone();
+                    let f = 0.3 + rng.random::<f64>();
+                    if let K0Spec::Value(k0) = weak.gain.k0 {
+                        weak.gain.k0 = K0Spec::Value(k0 * f);
+                    }
+                    weak.gain.inner = match weak.gain.inner {
+                        InnerLaw::Gaussian { lambda } => InnerLaw::Gaussian { lambda: lambda * f },
+                        InnerLaw::MixedPower { a, b, alpha } => InnerLaw::MixedPower {
+                            a: a * f,
+                            b: b * f,
+                            alpha,
+                        },
+                    };
+                    for spec in [spec, weak] {
+                        let new = sp.conditions_hold(&spec);
+                        let old = old_conditions_hold(&sp, &spec);
+                        assert_eq!(new, old, "{}: {spec:?}", scn.name);
+                        if new {
+                            held += 1;
+                        } else {
+                            failed += 1;
+                        }
+                    }
+                }
+            }
+            assert!(
+                held > 0 && failed > 0,
+                "{}: {held} held, {failed} failed",
+                scn.name
+            );
+        }
     }
 }
