@@ -19,7 +19,7 @@ use crate::cli::Failure;
 use crate::output::fmt3;
 use crate::scenario::{self, Scenario};
 use anyhow::Context;
-use ppsmc_engine::analysis::{self, BoundItem, BoundStatus, ConditionItem, Relation};
+use ppsmc_engine::analysis::{self, BoundStatus, Relation, ReportItem};
 use serde::Serialize;
 
 mod explain;
@@ -124,6 +124,13 @@ impl Condition {
     }
 }
 
+impl ReportItem for Condition {
+    type Verdict = bool;
+    fn item(&self) -> (&str, Option<&str>, bool) {
+        (&self.name, self.controller.as_deref(), self.holds)
+    }
+}
+
 /// A bound of the theory next to what the simulation measured, explained.
 #[derive(Debug, Clone, Serialize)]
 pub struct Bound {
@@ -181,32 +188,15 @@ impl Bound {
     }
 }
 
+impl ReportItem for Bound {
+    type Verdict = BoundStatus;
+    fn item(&self) -> (&str, Option<&str>, BoundStatus) {
+        (&self.name, self.controller.as_deref(), self.status)
+    }
+}
+
 /// The whole evaluation of one scenario, explained (the JSON of `check --json`).
 pub type CheckReport = analysis::CheckReport<Condition, Bound>;
-
-impl ConditionItem for Condition {
-    fn item_name(&self) -> &str {
-        &self.name
-    }
-    fn item_holds(&self) -> bool {
-        self.holds
-    }
-    fn item_controller(&self) -> Option<&str> {
-        self.controller.as_deref()
-    }
-}
-
-impl BoundItem for Bound {
-    fn item_name(&self) -> &str {
-        &self.name
-    }
-    fn item_status(&self) -> BoundStatus {
-        self.status
-    }
-    fn item_controller(&self) -> Option<&str> {
-        self.controller.as_deref()
-    }
-}
 
 /// The engine's report with its explanations.
 pub fn explain(rep: &analysis::CheckReport) -> CheckReport {

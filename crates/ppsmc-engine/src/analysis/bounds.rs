@@ -206,7 +206,7 @@ impl BoundMaker<'_> {
 
 /// The bounds of one run of controller `def` from point `p` (`dbar_in`: the
 /// disturbance bound of the inner law).
-pub fn bounds(
+pub fn run_bounds(
     scn: &Scenario,
     def: &ControllerDef,
     p: &Point,

@@ -70,6 +70,15 @@ pub fn least_mixed_inner(dbar: f64, sigma_eps: f64) -> f64 {
     dbar / sigma_eps
 }
 
+/// The scenario's initial conditions inside the envelope (those that are simulated).
+pub fn feasible_initial(scn: &Scenario) -> Vec<State> {
+    scn.initial
+        .iter()
+        .copied()
+        .filter(|x| scn.feasible(x))
+        .collect()
+}
+
 /// `initial_feasible` for every initial condition of the scenario.
 pub fn feasibility(scn: &Scenario) -> Vec<Condition> {
     let rho0 = scn.ppf.rho0();
@@ -134,12 +143,7 @@ pub fn analyse_controller(
     scn: &Scenario,
     def: &ControllerDef,
 ) -> Result<ControllerAnalysis, AnalysisError> {
-    let feasible: Vec<State> = scn
-        .initial
-        .iter()
-        .copied()
-        .filter(|x| scn.feasible(x))
-        .collect();
+    let feasible = feasible_initial(scn);
     let probe_x0 = feasible
         .first()
         .or(scn.initial.first())

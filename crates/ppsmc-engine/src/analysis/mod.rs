@@ -117,13 +117,13 @@ mod design;
 mod report;
 mod types;
 
-pub use bounds::{Probe, ProbedRun, bounds, run_summary, simulate_point};
+pub use bounds::{Probe, ProbedRun, run_bounds, run_summary, simulate_point};
 pub use conditions::{
     ControllerAnalysis, Point, analyse_controller, conditions, dbar_in, dbar_out, feasibility,
-    least_gaussian_lambda, least_k0, least_mixed_inner,
+    feasible_initial, least_gaussian_lambda, least_k0, least_mixed_inner,
 };
 pub use design::{Certificate, Design, barrier_xi_root, certificate, model_bound, sigma, u_bound};
-pub use report::{BoundItem, CheckReport, ConditionItem};
+pub use report::{CheckReport, ReportItem};
 pub use types::{
     Bound, BoundFacts, BoundId, BoundStatus, Condition, ConditionId, Facts, Premise, Relation,
     RunPremises, RunSummary, Setup, Side,
@@ -209,7 +209,7 @@ pub fn evaluate(scn: &Scenario) -> Result<CheckReport, AnalysisError> {
         for p in &a.points {
             let run = simulate_point(scn, def, p, a.dbar_in)?;
             runs.push(run_summary(scn, def, p, &run));
-            bounds.extend(self::bounds::bounds(scn, def, p, &run, a.dbar_in));
+            bounds.extend(run_bounds(scn, def, p, &run, a.dbar_in));
         }
     }
     Ok(CheckReport {
@@ -219,4 +219,56 @@ pub fn evaluate(scn: &Scenario) -> Result<CheckReport, AnalysisError> {
         bounds,
         runs,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario;
+
+    /// `conditions` (no simulation) gives exactly the conditions `evaluate` reports for
+    /// each controller, in order, after the `initial_feasible` ones.
+    #[test]
+    fn conditions_without_simulation_are_those_of_the_report() {
+        for name in ["paper-first-order", "paper-second-order"] {
+            let scn = scenario::load(name).unwrap();
+            let rep = evaluate(&scn).unwrap();
+            let feasibility = feasibility(&scn);
+            assert!(
+                feasibility
+                    .iter()
+                    .all(|c| c.id == ConditionId::InitialFeasible)
+            );
+            let mut expected = feasibility;
+            for def in &scn.controllers {
+                expected.extend(conditions(&scn, def).unwrap());
+            }
+            assert_eq!(rep.conditions, expected, "{name}");
+            assert_eq!(rep.exit_code(), 1, "{name}");
+            assert_eq!(
+                rep.runs.len(),
+                rep.bounds.iter().filter(|b| b.id == BoundId::TA).count()
+            );
+        }
+    }
+
+    #[test]
+    fn statuses_and_premises_agree() {
+        let scn = scenario::load("paper-second-order").unwrap();
+        let rep = evaluate(&scn).unwrap();
+        for b in &rep.bounds {
+            assert_eq!(
+                b.premises_met(),
+                b.status != BoundStatus::NotApplicable,
+                "{b:?}"
+            );
+            assert_eq!(b.broken(), b.status == BoundStatus::Broken);
+            assert_eq!(b.unit() == "s", b.id.is_time());
+        }
+        // The smoothed sign fails the time bounds' hard-sign premise.
+        let t = rep.bound("T_out", Some("ppf")).unwrap();
+        assert!(t.premises_not_met.contains(&Premise::HardSign));
+        let k0 = rep.condition("k0_outer", Some("ppf")).unwrap();
+        assert!(k0.holds && k0.lhs.name == "k0" && k0.rhs.value == Some(0.25));
+    }
 }

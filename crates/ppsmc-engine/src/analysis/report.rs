@@ -4,49 +4,14 @@
 use super::types::{Bound, BoundStatus, Condition, RunSummary, Setup};
 use serde::Serialize;
 
-/// A condition as a report's lookups see it (the engine's [`Condition`], or a
-/// rendering of it).
-pub trait ConditionItem {
-    /// The condition's name.
-    fn item_name(&self) -> &str;
-    /// Whether it holds.
-    fn item_holds(&self) -> bool;
-    /// The controller it applies to.
-    fn item_controller(&self) -> Option<&str>;
-}
-
-/// A bound as a report's lookups see it (the engine's [`Bound`], or a rendering of it).
-pub trait BoundItem {
-    /// The bound's name.
-    fn item_name(&self) -> &str;
-    /// Its status.
-    fn item_status(&self) -> BoundStatus;
-    /// The controller it applies to.
-    fn item_controller(&self) -> Option<&str>;
-}
-
-impl ConditionItem for Condition {
-    fn item_name(&self) -> &str {
-        self.name()
-    }
-    fn item_holds(&self) -> bool {
-        self.holds
-    }
-    fn item_controller(&self) -> Option<&str> {
-        self.controller.as_deref()
-    }
-}
-
-impl BoundItem for Bound {
-    fn item_name(&self) -> &str {
-        self.name()
-    }
-    fn item_status(&self) -> BoundStatus {
-        self.status
-    }
-    fn item_controller(&self) -> Option<&str> {
-        self.controller.as_deref()
-    }
+/// A condition or bound as a report's lookups see it: the engine's [`Condition`]
+/// (verdict: whether it holds) and [`Bound`] (verdict: its status), or renderings of
+/// them.
+pub trait ReportItem {
+    /// What it says: `bool` (holds) for a condition, [`BoundStatus`] for a bound.
+    type Verdict: Copy + PartialEq;
+    /// Its name, the controller it applies to, and its verdict.
+    fn item(&self) -> (&str, Option<&str>, Self::Verdict);
 }
 
 /// The whole evaluation of one scenario: its conditions `C` and bounds `B` (the
@@ -79,22 +44,26 @@ impl<C, B> CheckReport<C, B> {
     }
 }
 
-impl<C: ConditionItem, B: BoundItem> CheckReport<C, B> {
+impl<C, B> CheckReport<C, B>
+where
+    C: ReportItem<Verdict = bool>,
+    B: ReportItem<Verdict = BoundStatus>,
+{
     /// The conditions that fail.
     pub fn failed(&self) -> impl Iterator<Item = &C> {
-        self.conditions.iter().filter(|c| !c.item_holds())
+        self.conditions.iter().filter(|c| !c.item().2)
     }
     /// The bounds the simulation broke (premises met and exceeded).
     pub fn broken(&self) -> impl Iterator<Item = &B> {
         self.bounds
             .iter()
-            .filter(|b| b.item_status() == BoundStatus::Broken)
+            .filter(|b| b.item().2 == BoundStatus::Broken)
     }
     /// The bounds whose premises fail in their run (never a failure).
     pub fn not_applicable(&self) -> impl Iterator<Item = &B> {
         self.bounds
             .iter()
-            .filter(|b| b.item_status() == BoundStatus::NotApplicable)
+            .filter(|b| b.item().2 == BoundStatus::NotApplicable)
     }
     /// 0 when every condition holds and no bound is broken (premises met and exceeded),
     /// 1 otherwise; bounds whose premises fail (`NotApplicable`) or that have no value
@@ -105,17 +74,21 @@ impl<C: ConditionItem, B: BoundItem> CheckReport<C, B> {
     /// The condition with this name (and controller, when given) that fails first, or
     /// else the first one with that name.
     pub fn condition(&self, name: &str, controller: Option<&str>) -> Option<&C> {
-        let m = |c: &&C| {
-            c.item_name() == name && controller.is_none_or(|k| c.item_controller() == Some(k))
-        };
-        let mut all = self.conditions.iter().filter(m);
+        let mut all = self
+            .conditions
+            .iter()
+            .filter(|c| matches(*c, name, controller));
         let first = all.clone().next();
-        all.find(|c| !c.item_holds()).or(first)
+        all.find(|c| !c.item().2).or(first)
     }
     /// The bound with this name (and controller, when given).
     pub fn bound(&self, name: &str, controller: Option<&str>) -> Option<&B> {
-        self.bounds.iter().find(|b| {
-            b.item_name() == name && controller.is_none_or(|k| b.item_controller() == Some(k))
-        })
+        self.bounds.iter().find(|b| matches(*b, name, controller))
     }
+}
+
+/// Whether `item` has this name (and controller, when given).
+fn matches<I: ReportItem>(item: &I, name: &str, controller: Option<&str>) -> bool {
+    let (n, k, _) = item.item();
+    n == name && controller.is_none_or(|c| k == Some(c))
 }

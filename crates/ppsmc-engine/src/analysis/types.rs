@@ -1,6 +1,7 @@
 //! The typed results of the analysis: conditions, bounds, runs and the report.
 
 use super::design::Certificate;
+use super::report::ReportItem;
 use ppsmc_core::prelude::*;
 use serde::Serialize;
 
@@ -285,6 +286,13 @@ impl Condition {
     }
 }
 
+impl ReportItem for Condition {
+    type Verdict = bool;
+    fn item(&self) -> (&str, Option<&str>, bool) {
+        (self.name(), self.controller.as_deref(), self.holds)
+    }
+}
+
 /// How a bound compares with its simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -469,6 +477,13 @@ impl Bound {
     /// Whether every premise of the bound holds in this run.
     pub fn premises_met(&self) -> bool {
         self.premises_not_met.is_empty()
+    }
+}
+
+impl ReportItem for Bound {
+    type Verdict = BoundStatus;
+    fn item(&self) -> (&str, Option<&str>, BoundStatus) {
+        (self.name(), self.controller.as_deref(), self.status)
     }
 }
 

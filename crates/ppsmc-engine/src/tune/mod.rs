@@ -64,7 +64,7 @@ pub use problem::{Eval, Reject, Space, enforced};
 pub use robust::{RobustRun, RobustnessOptions, RobustnessReport, robustness, robustness_spec};
 pub use search::{Cand, SearchResult, dist, pattern_search, search};
 
-use crate::analysis::{AnalysisError, Design, x0_vec};
+use crate::analysis::{self, AnalysisError, Design, x0_vec};
 use crate::scenario::{ControllerDef, ControllerSpec, Scenario, ScenarioFile};
 use indexmap::IndexMap;
 use ppsmc_core::prelude::*;
@@ -344,12 +344,7 @@ pub fn tune(scn: &Scenario, src: &ScenarioFile, o: &TuneOptions) -> Result<TuneO
     {
         return Err(TuneError::BadUMax(u));
     }
-    let x0s: Vec<State> = scn
-        .initial
-        .iter()
-        .copied()
-        .filter(|x| scn.feasible(x))
-        .collect();
+    let x0s = analysis::feasible_initial(scn);
     if x0s.is_empty() {
         return Err(TuneError::NoFeasibleInitial(scn.name.clone()));
     }

@@ -285,12 +285,7 @@ mod tests {
 
     fn space(scn: &Scenario) -> Space<'_> {
         let tmpl = super::super::template(scn).unwrap();
-        let x0s: Vec<State> = scn
-            .initial
-            .iter()
-            .copied()
-            .filter(|x| scn.feasible(x))
-            .collect();
+        let x0s = analysis::feasible_initial(scn);
         let sign = Design::new(scn, tmpl, x0s[0]).unwrap().sign;
         Space {
             scn,
