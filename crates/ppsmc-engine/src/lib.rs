@@ -6,6 +6,7 @@
 //! Layers (dependencies point one way): `ppsmc` (binary) and the Python module ->
 //! `ppsmc-engine` -> `ppsmc-sim` -> `ppsmc-core`. See `docs/architecture.md`.
 
+pub mod analysis;
 pub mod error;
 pub mod montecarlo;
 pub mod output;
@@ -13,5 +14,6 @@ pub mod reproduce;
 pub mod run;
 pub mod scenario;
 pub mod sweep;
+pub mod tune;
 
 pub use error::Error;

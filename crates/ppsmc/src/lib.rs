@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod check;
+pub mod check_cmd;
 pub mod cli;
 pub mod format;
 pub mod list;
@@ -12,6 +13,7 @@ pub mod reproduce;
 pub mod run_cmd;
 pub mod sweep_cmd;
 pub mod tune;
+pub mod tune_cmd;
 
 pub use ppsmc_engine::scenario;
 pub mod reference;
