@@ -1,10 +1,9 @@
 //! The robustness check of a design over many disturbances and initial conditions (see
 //! the module docs of [`crate::tune`], "Robustness").
 
+use crate::montecarlo::Sampler;
 use crate::scenario::{ControllerDef, ControllerSpec, Scenario};
 use ppsmc_sim::prelude::*;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -124,20 +123,22 @@ pub fn robustness_spec(
     let d_max = scn.d_max;
     let t_end = scn.sim.t_end;
     let second = scn.order() == Order::Second;
+    let sampler = Sampler::sequential(o.seed);
     let results: Vec<RobustRun> = (0..o.runs)
         .into_par_iter()
         .map(|i| {
-            let mut rng = ChaCha8Rng::seed_from_u64(o.seed.wrapping_add(i as u64));
-            let e1 = o.e1_margin * rho0 * (2.0 * rng.random::<f64>() - 1.0);
+            // The one sampler, with tune's sequential seeding (run i: seed + i).
+            let mut draws = sampler.run(i as u64);
+            let e1 = draws.symmetric(o.e1_margin * rho0);
             let e2 = if second {
-                o.e2_range * (2.0 * rng.random::<f64>() - 1.0)
+                draws.symmetric(o.e2_range)
             } else {
                 0.0
             };
             let x0 = [e1, e2];
             let (dist, name) = if i % 2 == 0 {
-                let omega = 1.0 + 19.0 * rng.random::<f64>();
-                let phase = std::f64::consts::TAU * rng.random::<f64>();
+                let omega = draws.affine(1.0, 19.0);
+                let phase = draws.affine(0.0, std::f64::consts::TAU);
                 (
                     Signal::Sine {
                         amplitude: d_max,
@@ -147,8 +148,8 @@ pub fn robustness_spec(
                     format!("{d_max} sin({omega:.4} t + {phase:.4})"),
                 )
             } else {
-                let tau = 0.05 + 0.45 * rng.random::<f64>();
-                let s = rng.random::<u64>();
+                let tau = draws.affine(0.05, 0.45);
+                let s = draws.bits();
                 (
                     Signal::Random(RandomSignal::new(d_max, tau, t_end, s)),
                     format!("random |d| <= {d_max}, tau = {tau:.4} s, seed {s}"),
