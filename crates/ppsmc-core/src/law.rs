@@ -255,6 +255,21 @@ impl<T: Real> LawCore<T> {
     }
 }
 
+/// The start of every step of a law that needs xi: the shared checks, rho(t) and
+/// rho'(t), xi = erfinv(e1/rho) (an error outside the envelope) and Psi = e1/rho.
+#[inline(always)]
+fn on_envelope<T: Real, P: PerformanceFunction<T>>(
+    core: &LawCore<T>,
+    ppf: &P,
+    state: &mut LawState<T>,
+    m: &Measurement<T>,
+) -> Result<(T, T, T, T), StepError> {
+    core.check(m)?;
+    let (rho, rho_dot) = ppf.eval_seq(&mut state.ppf, m.t);
+    let xi = xi_from_x(m.e1, rho).map_err(|e| outside(e, rho))?;
+    Ok((rho, rho_dot, xi, m.e1 / rho))
+}
+
 fn outside<T: Real>(e: crate::transform::OutsideEnvelope, rho: T) -> StepError {
     StepError::OutsideEnvelope {
         ratio: e.ratio,
@@ -301,16 +316,43 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for FirstOrderPpf<T, P> {
         state: &mut LawState<T>,
         m: &Measurement<T>,
     ) -> Result<ControlOutput<T>, StepError> {
-        self.core.check(m)?;
-        let (rho, rho_dot) = self.ppf.eval_seq(&mut state.ppf, m.t);
-        let xi = xi_from_x(m.e1, rho).map_err(|e| outside(e, rho))?;
-        let psi = m.e1 / rho;
+        let (rho, rho_dot, xi, psi) = on_envelope(&self.core, &self.ppf, state, m)?;
         let g = self.core.gain.eval(xi);
         let sw = g.gain * self.core.sign.eval(xi) * inv_chi(xi, rho);
         let num = rho_dot * psi - sw - m.f;
         self.core
             .finish(state, m, num, xi, Some(xi), (rho, rho_dot), g)
     }
+}
+
+/// The constructor and accessors every law with a surface slope c shares (the three
+/// second-order laws hold the same parts: a PPF, c and the [`LawCore`]).
+macro_rules! surface_law_parts {
+    ($law:ident) => {
+        impl<T: Real, P: PerformanceFunction<T>> $law<T, P> {
+            /// Validates c > 0 and the shared parameters (for [`NonPpf`] the PPF is used
+            /// only for diagnostics: rho and xi in the output).
+            pub fn new(ppf: P, c: T, law: LawConfig<T>) -> Result<Self, ConfigError> {
+                Ok(Self {
+                    ppf,
+                    c: slope(c)?,
+                    core: LawCore::new(law)?,
+                })
+            }
+            /// The surface slope c.
+            pub fn c(&self) -> T {
+                self.c
+            }
+            /// The performance function.
+            pub fn ppf(&self) -> &P {
+                &self.ppf
+            }
+            /// The shared parameters.
+            pub fn core(&self) -> &LawCore<T> {
+                &self.core
+            }
+        }
+    };
 }
 
 /// Surface slope c > 0 shared by the second-order laws.
@@ -336,28 +378,7 @@ pub struct PpfAsWritten<T, P> {
     core: LawCore<T>,
 }
 
-impl<T: Real, P: PerformanceFunction<T>> PpfAsWritten<T, P> {
-    /// Validates c > 0 and the shared parameters.
-    pub fn new(ppf: P, c: T, law: LawConfig<T>) -> Result<Self, ConfigError> {
-        Ok(Self {
-            ppf,
-            c: slope(c)?,
-            core: LawCore::new(law)?,
-        })
-    }
-    /// The surface slope c.
-    pub fn c(&self) -> T {
-        self.c
-    }
-    /// The performance function.
-    pub fn ppf(&self) -> &P {
-        &self.ppf
-    }
-    /// The shared parameters.
-    pub fn core(&self) -> &LawCore<T> {
-        &self.core
-    }
-}
+surface_law_parts!(PpfAsWritten);
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfAsWritten<T, P> {
     #[inline(always)]
@@ -389,25 +410,7 @@ pub struct NonPpf<T, P> {
     core: LawCore<T>,
 }
 
-impl<T: Real, P: PerformanceFunction<T>> NonPpf<T, P> {
-    /// Validates c > 0 and the shared parameters. `ppf` is used only for diagnostics
-    /// (rho and xi in the output).
-    pub fn new(ppf: P, c: T, law: LawConfig<T>) -> Result<Self, ConfigError> {
-        Ok(Self {
-            ppf,
-            c: slope(c)?,
-            core: LawCore::new(law)?,
-        })
-    }
-    /// The surface slope c.
-    pub fn c(&self) -> T {
-        self.c
-    }
-    /// The shared parameters.
-    pub fn core(&self) -> &LawCore<T> {
-        &self.core
-    }
-}
+surface_law_parts!(NonPpf);
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for NonPpf<T, P> {
     #[inline(always)]
@@ -447,28 +450,7 @@ pub struct PpfBarrier<T, P> {
     core: LawCore<T>,
 }
 
-impl<T: Real, P: PerformanceFunction<T>> PpfBarrier<T, P> {
-    /// Validates c > 0 and the shared parameters.
-    pub fn new(ppf: P, c: T, law: LawConfig<T>) -> Result<Self, ConfigError> {
-        Ok(Self {
-            ppf,
-            c: slope(c)?,
-            core: LawCore::new(law)?,
-        })
-    }
-    /// The surface slope c.
-    pub fn c(&self) -> T {
-        self.c
-    }
-    /// The performance function.
-    pub fn ppf(&self) -> &P {
-        &self.ppf
-    }
-    /// The shared parameters.
-    pub fn core(&self) -> &LawCore<T> {
-        &self.core
-    }
-}
+surface_law_parts!(PpfBarrier);
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfBarrier<T, P> {
     #[inline(always)]
@@ -477,10 +459,7 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfBarrier<T, P> {
         state: &mut LawState<T>,
         m: &Measurement<T>,
     ) -> Result<ControlOutput<T>, StepError> {
-        self.core.check(m)?;
-        let (rho, rho_dot) = self.ppf.eval_seq(&mut state.ppf, m.t);
-        let xi = xi_from_x(m.e1, rho).map_err(|e| outside(e, rho))?;
-        let psi = m.e1 / rho;
+        let (rho, rho_dot, xi, psi) = on_envelope(&self.core, &self.ppf, state, m)?;
         let s = m.e2 + self.c * xi;
         let g = self.core.gain.eval(s);
         let num =

@@ -239,6 +239,19 @@ fn row(t: f64, x: &State, out: &ControlOutput<f64>, xi: Option<f64>, d: f64) -> 
     }
 }
 
+/// What the law is given at grid point t: the exact state and the plant's own model.
+#[inline(always)]
+fn measure<P: Plant>(plant: &P, t: f64, x: &State) -> Measurement<f64> {
+    let (f, g) = plant.model(t, x);
+    Measurement {
+        t,
+        e1: x[0],
+        e2: x[1],
+        f,
+        g,
+    }
+}
+
 #[inline]
 fn finite2(x: &State) -> bool {
     x[0].is_finite() && x[1].is_finite()
@@ -336,15 +349,7 @@ where
     let mut d = d_grid.next_value();
     for k in 0..=n {
         let t = k as f64 * dt;
-        let (f, g) = plant.model(t, &x);
-        let m = Measurement {
-            t,
-            e1: x[0],
-            e2: x[1],
-            f,
-            g,
-        };
-        let out = match law.step(&mut st, &m) {
+        let out = match law.step(&mut st, &measure(plant, t, &x)) {
             Ok(o) => o,
             Err(e) => {
                 if let StepError::OutsideEnvelope { rho, .. } = e {
@@ -457,15 +462,7 @@ where
     for k in 0..=n {
         let t = k as f64 * dt;
         let x = phys(t, &z);
-        let (f, g) = plant.model(t, &x);
-        let m = Measurement {
-            t,
-            e1: x[0],
-            e2: x[1],
-            f,
-            g,
-        };
-        let out = match law.step(&mut st, &m) {
+        let out = match law.step(&mut st, &measure(plant, t, &x)) {
             Ok(o) => o,
             Err(e) => {
                 let stop = Stop::from_step(e, t);

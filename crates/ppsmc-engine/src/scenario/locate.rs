@@ -1,5 +1,7 @@
 //! Where a key path sits in a TOML document, and the key path of a parse error.
 
+use toml::de::DeValue;
+
 /// Where a key path sits in the document (1-based line), if it can be found. Parts are
 /// separated by `.`; a number indexes an array (`initial.1`, `disturbance.parts.0`).
 pub fn line_of(text: &str, path: &str) -> Option<usize> {
@@ -86,11 +88,6 @@ pub fn locate_error(text: &str, e: &toml::de::Error) -> (Option<String>, Option<
     let mut line = line_at(span.start);
     let msg = e.message();
     let quoted = |m: &str| m.split('`').nth(1).map(str::to_string);
-    // What the message names: a field, or the unexpected value as serde prints it.
-    enum Want {
-        Field(String),
-        Value(String),
-    }
     if msg.starts_with("missing field")
         && let Some(field) = quoted(msg)
     {
@@ -141,56 +138,6 @@ pub fn locate_error(text: &str, e: &toml::de::Error) -> (Option<String>, Option<
             None => return (key, line),
         }
     }
-    fn matches(v: &DeValue<'_>, want: &str) -> bool {
-        match v {
-            DeValue::String(s) => want.strip_prefix("s:") == Some(s.as_ref()),
-            DeValue::Integer(i) => want.strip_prefix("n:").is_some_and(|w| {
-                i64::from_str_radix(i.as_str(), i.radix())
-                    .ok()
-                    .map(|n| n.to_string())
-                    == Some(w.to_string())
-            }),
-            DeValue::Float(f) => want.strip_prefix("n:").is_some_and(|w| {
-                let a = f.as_str().parse::<f64>().ok();
-                a.is_some() && a == w.parse::<f64>().ok()
-            }),
-            DeValue::Boolean(b) => {
-                want.strip_prefix("n:") == Some(if *b { "true" } else { "false" })
-            }
-            _ => false,
-        }
-    }
-    // Depth-first: the first key (or value) inside that table that the message names.
-    fn search(v: &DeValue<'_>, want: &Want, path: &mut Vec<String>) -> Option<usize> {
-        match v {
-            DeValue::Table(t) => t.iter().find_map(|(k, v)| {
-                path.push(k.get_ref().to_string());
-                let hit = match want {
-                    Want::Field(f) if k.get_ref().as_ref() == f => Some(k.span().start),
-                    Want::Value(w) if matches(v.get_ref(), w) => Some(v.span().start),
-                    _ => None,
-                }
-                .or_else(|| search(v.get_ref(), want, path));
-                if hit.is_none() {
-                    path.pop();
-                }
-                hit
-            }),
-            DeValue::Array(a) => a.iter().enumerate().find_map(|(i, v)| {
-                path.push(i.to_string());
-                let hit = match want {
-                    Want::Value(w) if matches(v.get_ref(), w) => Some(v.span().start),
-                    _ => None,
-                }
-                .or_else(|| search(v.get_ref(), want, path));
-                if hit.is_none() {
-                    path.pop();
-                }
-                hit
-            }),
-            _ => None,
-        }
-    }
     let mut sub = Vec::new();
     if let Some(off) = search(&cur, &want, &mut sub) {
         key = Some(format!("{path}.{}", sub.join(".")));
@@ -217,6 +164,68 @@ pub(crate) fn value_at(text: &str, path: &str) -> Option<String> {
         toml::Value::Integer(i) => Some(i.to_string()),
         toml::Value::String(s) => Some(format!("{s:?}")),
         toml::Value::Boolean(b) => Some(b.to_string()),
+        _ => None,
+    }
+}
+
+// What a parse error message names: a field, or the unexpected value as serde prints it.: a field, or the unexpected value as serde prints it.
+enum Want {
+    Field(String),
+    Value(String),
+}
+
+fn matches(v: &DeValue<'_>, want: &str) -> bool {
+    match v {
+        DeValue::String(s) => want.strip_prefix("s:") == Some(s.as_ref()),
+        DeValue::Integer(i) => want.strip_prefix("n:").is_some_and(|w| {
+            i64::from_str_radix(i.as_str(), i.radix())
+                .ok()
+                .map(|n| n.to_string())
+                == Some(w.to_string())
+        }),
+        DeValue::Float(f) => want.strip_prefix("n:").is_some_and(|w| {
+            let a = f.as_str().parse::<f64>().ok();
+            a.is_some() && a == w.parse::<f64>().ok()
+        }),
+        DeValue::Boolean(b) => want.strip_prefix("n:") == Some(if *b { "true" } else { "false" }),
+        _ => false,
+    }
+}
+// One entry of a table (named `part`) or array: the field itself when it is the one
+// named (`field`), its value when it matches, else a hit inside it.
+fn visit(
+    part: String,
+    field: Option<usize>,
+    v: &toml::Spanned<DeValue<'_>>,
+    want: &Want,
+    path: &mut Vec<String>,
+) -> Option<usize> {
+    path.push(part);
+    let hit = field
+        .or_else(|| match want {
+            Want::Value(w) if matches(v.get_ref(), w) => Some(v.span().start),
+            _ => None,
+        })
+        .or_else(|| search(v.get_ref(), want, path));
+    if hit.is_none() {
+        path.pop();
+    }
+    hit
+}
+// Depth-first: the first key (or value) inside that table that the message names.
+fn search(v: &DeValue<'_>, want: &Want, path: &mut Vec<String>) -> Option<usize> {
+    match v {
+        DeValue::Table(t) => t.iter().find_map(|(k, v)| {
+            let field = match want {
+                Want::Field(f) if k.get_ref().as_ref() == f => Some(k.span().start),
+                _ => None,
+            };
+            visit(k.get_ref().to_string(), field, v, want, path)
+        }),
+        DeValue::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| visit(i.to_string(), None, v, want, path)),
         _ => None,
     }
 }
