@@ -56,6 +56,7 @@ impl<T: Real> Measurement<T> {
         }
     }
     /// Sets the known model part f and input gain g.
+    #[must_use]
     pub fn with_model(mut self, f: T, g: T) -> Self {
         self.f = f;
         self.g = g;
@@ -156,11 +157,13 @@ impl<T: Real> LawConfig<T> {
         }
     }
     /// Sets the sign function.
+    #[must_use]
     pub fn with_sign(mut self, sign: SignFn<T>) -> Self {
         self.sign = sign;
         self
     }
     /// Sets the actuator limit.
+    #[must_use]
     pub fn with_u_max(mut self, u_max: Option<T>) -> Self {
         self.u_max = u_max;
         self

@@ -208,24 +208,7 @@ pub fn evaluate(scn: &Scenario) -> anyhow::Result<CheckReport> {
     Ok(explain(&analysis::evaluate(scn)?))
 }
 
-/// A number with 5 significant digits, or "none" / "inf".
-pub fn num(v: Option<f64>) -> String {
-    match v {
-        None => "none".into(),
-        Some(v) if v.is_infinite() => "inf".into(),
-        Some(0.0) => "0".into(),
-        Some(v) if v.abs() >= 1e-3 && v.abs() < 1e5 => {
-            let digits = (4 - v.abs().log10().floor() as i32).clamp(0, 7) as usize;
-            let t = format!("{v:.digits$}");
-            if t.contains('.') {
-                t.trim_end_matches('0').trim_end_matches('.').to_string()
-            } else {
-                t
-            }
-        }
-        Some(v) => format!("{v:.3e}"),
-    }
-}
+pub use crate::format::num;
 
 fn fmt_x0(v: &[f64]) -> String {
     if let [x] = v {

@@ -4,6 +4,7 @@
 //!
 //! - [`fmt3`]: table cells (3 decimals; scientific when tiny or huge).
 //! - [`sig`] and [`short`]: figure labels (significant digits, trailing zeros trimmed).
+//! - [`num`]: the values of `check` and `tune` (5 significant digits, `none`, `inf`).
 //! - [`fixed_or`]: an optional value with a fixed number of decimals, or a placeholder.
 //! - [`intervals`]: time intervals `[t0, t1] s`.
 
@@ -23,6 +24,27 @@ pub fn fmt3(v: f64) -> String {
         format!("{v:.3e}")
     } else {
         format!("{v:.3}")
+    }
+}
+
+/// A value in `ppsmc check` and `tune` text: 5 significant digits with trailing zeros
+/// trimmed for 1e-3 <= |v| < 1e5 (`1094.3`, `0.0018133`), else scientific with 3
+/// decimals (`2.500e-5`); "none" for no value, "inf" for an infinite one.
+pub fn num(v: Option<f64>) -> String {
+    match v {
+        None => "none".into(),
+        Some(v) if v.is_infinite() => "inf".into(),
+        Some(0.0) => "0".into(),
+        Some(v) if v.abs() >= 1e-3 && v.abs() < 1e5 => {
+            let digits = (4 - v.abs().log10().floor() as i32).clamp(0, 7) as usize;
+            let t = format!("{v:.digits$}");
+            if t.contains('.') {
+                t.trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                t
+            }
+        }
+        Some(v) => format!("{v:.3e}"),
     }
 }
 
