@@ -91,41 +91,44 @@ fn write_traces(out: &Path, r: &Reproduction) -> Result<()> {
 /// initial conditions not simulated as notes).
 fn write_figures(out: &Path, r: &Reproduction) -> Result<()> {
     let c = r.certified.spec.c.unwrap_or(f64::NAN);
-    plots::second_order_figure(
-        &out.join("fig2_second_order"),
-        "Fig. 2: oscillator wn = 2, zeta = 0.15, e(0) = [2, -0.3], |u| <= 6.097",
-        &[
-            Series {
-                label: "non-PPF HG-FTSMC".into(),
-                trace: &r.non_ppf.trace,
-            },
-            Series {
-                label: "PPF-aware as written (c = 0.8)".into(),
-                trace: &r.ppf.trace,
-            },
-            Series {
-                label: format!("PPF-aware barrier, certified (c = {c})"),
-                trace: &r.certified_run.trace,
-            },
-        ],
-    )?;
+    let labels = plots::Labels::default();
+    let runs = [
+        ("non-PPF HG-FTSMC".to_string(), &r.non_ppf),
+        ("PPF-aware as written (c = 0.8)".to_string(), &r.ppf),
+        (
+            format!("PPF-aware barrier, certified (c = {c})"),
+            &r.certified_run,
+        ),
+    ];
+    let series: Vec<Series<'_>> = runs
+        .iter()
+        .enumerate()
+        .map(|(k, (label, run))| Series::new(label.clone(), &run.trace, k).stopped(run.stop))
+        .collect();
+    let meta = plots::Meta {
+        title: "Fig. 2: oscillator wn = 2, zeta = 0.15, e(0) = [2, -0.3], |u| <= 6.097",
+        labels: &labels,
+        t_end: None,
+    };
+    plots::second_order_figure(&out.join("fig2_second_order"), &meta, &series)?;
     let mut series = Vec::new();
     let mut notes = Vec::new();
     for case in &r.first_order_cases {
         match case {
-            FirstOrderCase::Simulated { x0, k0, run } => series.push(Series {
-                label: format!("x0 = {x0} (k0 = {k0:.3})"),
-                trace: &run.trace,
-            }),
+            FirstOrderCase::Simulated { x0, k0, run } => {
+                let k = series.len();
+                let label = format!("x0 = {x0} (k0 = {k0:.3})");
+                series.push(Series::new(label, &run.trace, k).stopped(run.stop));
+            }
             FirstOrderCase::NotSimulated { .. } => notes.push(first_order_line(case)),
         }
     }
-    plots::first_order_figure(
-        &out.join("fig1_first_order"),
-        "Fig. 1: first-order PPF-aware law, x' = u + d, rho = (4 - 0.05) exp(-4 t) + 0.05",
-        &series,
-        &notes,
-    )?;
+    let meta = plots::Meta {
+        title: "Fig. 1: first-order PPF-aware law, x' = u + d, rho = (4 - 0.05) exp(-4 t) + 0.05",
+        labels: &labels,
+        t_end: None,
+    };
+    plots::first_order_figure(&out.join("fig1_first_order"), &meta, &series, &notes)?;
     Ok(())
 }
 

@@ -86,23 +86,38 @@ fn figure_title(scn: &Scenario) -> String {
     }
 }
 
-/// Writes `figure.png/.svg` of the runs with a trace; `false` when there is none.
+/// The initial condition as a legend label: `x0 = 2` or `e(0) = [2, -0.3]`.
+fn initial_label(x0: &[f64]) -> String {
+    let v: Vec<String> = x0.iter().map(|v| crate::format::short(*v)).collect();
+    match v.as_slice() {
+        [one] => format!("x0 = {one}"),
+        _ => format!("e(0) = [{}]", v.join(", ")),
+    }
+}
+
+/// Writes `figure.png/.svg` of the runs with a trace; `false` when there is none. The
+/// traces come initial condition by initial condition, every controller for each, so
+/// run `k` is controller `k % n` (its colour) from initial condition `k / n` (its dash).
 fn write_figure(
     scn: &Scenario,
     out: &Path,
     file: &MetricsFile,
     traces: &[(String, Trace)],
 ) -> Result<bool> {
+    let n = scn.controllers.len().max(1);
     let series: Vec<Series<'_>> = traces
         .iter()
-        .filter(|(_, t)| !t.is_empty())
-        .map(|(k, t)| Series {
-            label: file
-                .controllers
-                .get(k)
-                .map(|m| m.label.clone())
-                .unwrap_or_else(|| k.clone()),
-            trace: t,
+        .enumerate()
+        .filter(|(_, (_, t))| !t.is_empty())
+        .map(|(k, (key, t))| {
+            let def = &scn.controllers[(k % n).min(scn.controllers.len() - 1)];
+            let m = file.controllers.get(key);
+            let x0 = m.map(|m| m.x0.clone()).unwrap_or_default();
+            let s = Series::new(def.label.clone(), t, k % n).initial(k / n, initial_label(&x0));
+            match m {
+                Some(m) => s.stopped(m.stop),
+                None => s,
+            }
         })
         .collect();
     if series.is_empty() {
@@ -110,11 +125,14 @@ fn write_figure(
     }
     let title = figure_title(scn);
     let stem = out.join("figure");
+    let meta = plots::Meta {
+        title: &title,
+        labels: &scn.labels,
+        t_end: Some(scn.sim.t_end),
+    };
     match scn.order() {
-        Order::Second => plots::second_order_figure(&stem, &title, &series)?,
-        Order::First => {
-            plots::first_order_figure(&stem, &title, &series, &file.infeasible_initial)?
-        }
+        Order::Second => plots::second_order_figure(&stem, &meta, &series)?,
+        Order::First => plots::first_order_figure(&stem, &meta, &series, &file.infeasible_initial)?,
     }
     Ok(true)
 }

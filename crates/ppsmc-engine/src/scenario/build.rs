@@ -69,6 +69,8 @@ pub struct Scenario {
     pub sim: SimConfig,
     /// The controllers.
     pub controllers: Vec<ControllerDef>,
+    /// Names and units of the variables for figures (`[labels]`).
+    pub labels: super::Labels,
 }
 
 fn cfg_err(e: ConfigError, prefix: &str) -> (String, String) {
@@ -376,6 +378,7 @@ impl Scenario {
             ppf,
             sim,
             controllers,
+            labels: file.labels,
         })
     }
 

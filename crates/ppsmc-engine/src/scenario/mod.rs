@@ -59,6 +59,58 @@ pub struct ScenarioFile {
     /// The controllers (at least one), compared on the same plant and disturbance; the
     /// key names the controller in outputs (`[controllers.NAME]`).
     pub controllers: IndexMap<String, ControllerSpec>,
+    /// Names and units of the variables for the figures' axes (`[labels]`), e.g.
+    /// `labels = { e1 = "theta [rad]", e2 = "omega [rad/s]", u = "torque [N m]" }`;
+    /// every key is optional.
+    #[serde(default, skip_serializing_if = "Labels::is_empty")]
+    pub labels: Labels,
+}
+
+/// Names and units of a scenario's variables, used as axis labels of its figures. Every
+/// key is optional; a missing one gets a neutral default (the variable's name, no unit).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq, Eq, schemars::JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Labels {
+    /// The first state e1 (x of a first-order plant) with its unit, e.g.
+    /// `"theta [rad]"`; default `"e1"` (`"x"` for a first-order plant).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub e1: Option<String>,
+    /// The second state e2 = e1' with its unit, e.g. `"omega [rad/s]"`; default `"e2"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub e2: Option<String>,
+    /// The control input u with its unit, e.g. `"torque [N m]"`; default `"u"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u: Option<String>,
+    /// The time axis, e.g. `"t [s]"`; default `"t [s]"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time: Option<String>,
+}
+
+impl Labels {
+    /// No key set.
+    pub fn is_empty(&self) -> bool {
+        self == &Self::default()
+    }
+
+    /// The label of e1, or `default` when not set.
+    pub fn e1_or<'a>(&'a self, default: &'a str) -> &'a str {
+        self.e1.as_deref().unwrap_or(default)
+    }
+
+    /// The label of e2 (default `"e2"`).
+    pub fn e2(&self) -> &str {
+        self.e2.as_deref().unwrap_or("e2")
+    }
+
+    /// The label of u (default `"u"`).
+    pub fn u(&self) -> &str {
+        self.u.as_deref().unwrap_or("u")
+    }
+
+    /// The label of the time axis (default `"t [s]"`).
+    pub fn time(&self) -> &str {
+        self.time.as_deref().unwrap_or("t [s]")
+    }
 }
 
 /// The plant.

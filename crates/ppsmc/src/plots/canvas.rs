@@ -42,7 +42,7 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 /// Fill of the ±rho envelope.
-pub(super) const ENVELOPE_FILL: RGBColor = RGBColor(110, 150, 200);
+pub(super) const ENVELOPE_FILL: RGBColor = RGBColor(150, 150, 150);
 /// Boundary lines of the envelope and reference lines.
 pub(super) const REFERENCE: RGBColor = RGBColor(70, 70, 70);
 /// Light grid lines.
@@ -56,11 +56,6 @@ pub(super) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64,
 /// The colour of run `k`.
 pub(super) fn colour(k: usize) -> RGBColor {
     PALETTE[k % PALETTE.len()]
-}
-
-/// The line style of run `k`.
-pub(super) fn line_style(k: usize) -> ShapeStyle {
-    colour(k).stroke_width(2)
 }
 
 /// Registers the embedded DejaVu Sans (regular and bold) as `"sans-serif"`, once per

@@ -17,7 +17,9 @@ mod canvas;
 mod first_order;
 mod heatmap;
 mod layout;
+mod legend;
 mod panel;
+mod runs;
 mod second_order;
 mod sweep;
 #[cfg(test)]
@@ -27,76 +29,147 @@ use std::path::Path;
 
 use anyhow::{Result, bail};
 
+use ppsmc_sim::prelude::Stop;
 use ppsmc_sim::trace::Trace;
+
+pub use crate::scenario::Labels;
 
 use canvas::render;
 
-/// One run to draw: its legend label and its trace.
+/// One run to draw: its controller's label and colour, its initial condition's dash
+/// pattern and label, its trace and how it ended.
 #[derive(Debug, Clone)]
 pub struct Series<'a> {
-    /// Legend label, e.g. `"PPF-aware SMC"`.
+    /// The controller's legend label, e.g. `"PPF-aware SMC"` (one entry per `group`).
     pub label: String,
     /// The recorded run.
     pub trace: &'a Trace,
+    /// The controller's index: runs of one controller share a colour.
+    pub group: usize,
+    /// The initial condition's index: runs from one initial condition share a dash
+    /// pattern (solid for the first).
+    pub variant: usize,
+    /// The initial condition's legend label, e.g. `"e(0) = [1, 0]"` (listed when the
+    /// figure has several initial conditions).
+    pub variant_label: String,
+    /// How the run ended; one that stopped before the horizon gets an exit marker with
+    /// its time.
+    pub stop: Stop,
 }
 
-/// Size of the second-order figure (Fig. 2), pixels.
-const FIG2_SIZE: (u32, u32) = (1400, 1000);
-/// Width of the first-order figure (Fig. 1); its height grows with the notes box.
-const FIG1_WIDTH: u32 = 1400;
-/// Height of the two panels of Fig. 1 plus the title, pixels.
-const FIG1_PANELS_HEIGHT: u32 = 960;
+impl<'a> Series<'a> {
+    /// Run `trace` of controller `group` (the only initial condition, ran to the
+    /// horizon).
+    pub fn new(label: impl Into<String>, trace: &'a Trace, group: usize) -> Self {
+        Self {
+            label: label.into(),
+            trace,
+            group,
+            variant: 0,
+            variant_label: String::new(),
+            stop: Stop::Horizon,
+        }
+    }
+
+    /// The same run from initial condition `variant`, labelled `label`.
+    #[must_use]
+    pub fn initial(mut self, variant: usize, label: impl Into<String>) -> Self {
+        self.variant = variant;
+        self.variant_label = label.into();
+        self
+    }
+
+    /// The same run, ended by `stop`.
+    #[must_use]
+    pub fn stopped(mut self, stop: Stop) -> Self {
+        self.stop = stop;
+        self
+    }
+}
+
+/// What a run figure says besides its runs: the title, the variables' names and units,
+/// and the horizon (the time axis ends there even when every run stopped earlier).
+#[derive(Debug, Clone, Copy)]
+pub struct Meta<'a> {
+    /// The figure's title.
+    pub title: &'a str,
+    /// Axis labels (names and units).
+    pub labels: &'a Labels,
+    /// The horizon t_end, s (`None`: the longest trace's end).
+    pub t_end: Option<f64>,
+}
+
+/// Width of the run figures (Fig. 1, Fig. 2), pixels.
+const FIG_WIDTH: u32 = 1400;
+/// Height of the six panels of Fig. 2 plus the title, pixels (the legend adds to it).
+const FIG2_PANELS_HEIGHT: u32 = 1440;
+/// Height of the three panels of Fig. 1 plus the title, pixels (the legend and notes
+/// add to it).
+const FIG1_PANELS_HEIGHT: u32 = 1260;
 /// Size of the sweep line plot.
 const SWEEP_LINE_SIZE: (u32, u32) = (1200, 800);
 /// Size of the sweep heat map.
 const HEATMAP_SIZE: (u32, u32) = (1300, 950);
 
-/// Writes `<stem>.png` and `<stem>.svg` with the four panels of the paper's Fig. 2 for any
-/// number of overlaid second-order runs: (a) position e1(t) with the shaded ±rho(t)
-/// envelope, (b) velocity e2(t), (c) the normalised error |e1|/rho(t) with the line
-/// |e1| = rho, (d) the phase portrait e2 vs e1.
+/// Writes `<stem>.png` and `<stem>.svg` with the six panels of the paper's Fig. 2 (and
+/// more) for any number of overlaid second-order runs: (a) e1(t) with the shaded ±rho(t)
+/// envelope, (b) the normalised error |e1|/rho(t) with the line |e1| = rho, (c) e2(t),
+/// (d) the phase portrait e2 vs e1, (e) the control u(t), (f) the sliding variable s(t).
 ///
-/// Each run gets its own colour and a legend entry in every panel. The envelope is drawn
-/// once, from the first series' `rho` column; the normalised error of each run uses that
-/// run's own `rho`.
+/// Runs of one controller (`group`) share a colour, runs from one initial condition
+/// (`variant`) a dash pattern; one legend below the panels lists them. Intervals where
+/// a run has |e1| > rho are shaded in (a) and (b), and a run that stopped before the
+/// horizon ends in a cross, with its time written in (a). The envelope is drawn from the
+/// longest run's `rho`; the normalised error of each run uses that run's own `rho`.
 ///
 /// # Errors
 /// If `series` is empty, a trace is empty, or a file cannot be written.
-pub fn second_order_figure(stem: &Path, title: &str, series: &[Series<'_>]) -> Result<()> {
+pub fn second_order_figure(stem: &Path, meta: &Meta<'_>, series: &[Series<'_>]) -> Result<()> {
     check_series(series)?;
-    render(
-        stem,
-        FIG2_SIZE,
-        &second_order::SecondOrder { title, series },
-    )
+    canvas::ensure_fonts()?;
+    let legend = second_order::legend(series);
+    let legend_height = legend::strip_height(&legend, FIG_WIDTH);
+    let fig = second_order::SecondOrder {
+        meta: *meta,
+        series,
+        legend,
+        legend_height,
+    };
+    render(stem, (FIG_WIDTH, FIG2_PANELS_HEIGHT + legend_height), &fig)
 }
 
-/// Writes `<stem>.png` and `<stem>.svg` with the two panels of the paper's Fig. 1 for any
+/// Writes `<stem>.png` and `<stem>.svg` with the panels of the paper's Fig. 1 for any
 /// number of overlaid first-order runs: (a) the state x(t) with the shaded ±rho(t)
-/// envelope (from the first series' `rho`), (b) the control u(t).
+/// envelope (from the longest run's `rho`), (b) the normalised error |x|/rho(t), where
+/// the band near rho_inf and the chattering stay readable, (c) the control u(t); one
+/// legend below them.
 ///
-/// `notes` are lines of text drawn in a box below the panels (long lines are wrapped),
+/// `notes` are lines of text drawn in a box below the legend (long lines are wrapped),
 /// e.g. `"x0 = 4.0 not simulated: |x0| >= rho0 = 4 (outside the envelope at t = 0)"`.
 ///
 /// # Errors
 /// If `series` is empty, a trace is empty, or a file cannot be written.
 pub fn first_order_figure(
     stem: &Path,
-    title: &str,
+    meta: &Meta<'_>,
     series: &[Series<'_>],
     notes: &[String],
 ) -> Result<()> {
     check_series(series)?;
     canvas::ensure_fonts()?;
-    let note_lines = layout::wrap_notes(notes, f64::from(FIG1_WIDTH) - 100.0);
+    let note_lines = layout::wrap_notes(notes, f64::from(FIG_WIDTH) - 100.0);
     let notes_height = layout::notes_box_height(note_lines.len());
+    let legend = first_order::legend(series);
+    let legend_height = legend::strip_height(&legend, FIG_WIDTH);
     let fig = first_order::FirstOrder {
-        title,
+        meta: *meta,
         series,
         note_lines: &note_lines,
         notes_height,
+        legend,
+        legend_height,
     };
-    let size = (FIG1_WIDTH, FIG1_PANELS_HEIGHT + notes_height);
+    let size = (FIG_WIDTH, FIG1_PANELS_HEIGHT + legend_height + notes_height);
     render(stem, size, &fig)
 }
 

@@ -12,9 +12,11 @@ use ppsmc_sim::trace::Trace;
 use super::Series;
 use super::canvas::{
     AXIS, AXIS_DESC_PX, CAPTION_PX, Chart, ENVELOPE_FILL, GRID, LEGEND_PX, REFERENCE, TICK_PX,
-    TITLE_PX, bold, font, line_style,
+    TITLE_PX, bold, font,
 };
 use super::layout::{Extent, axis_range, extent_of, fit_legend, segments, tick_formatter};
+use super::legend::{Entry, Swatch};
+use super::runs::{draw_all, label_exits, shade_violations};
 
 /// Labels of one panel.
 pub(super) struct PanelText<'t> {
@@ -37,6 +39,14 @@ pub(super) struct LegendSpec<'d> {
 }
 
 impl<'d> LegendSpec<'d> {
+    /// No legend in the panel (the figure has one legend for all panels).
+    pub(super) fn none() -> Self {
+        Self {
+            labels: Vec::new(),
+            data: Vec::new(),
+        }
+    }
+
     pub(super) fn new(
         labels: &[&'d str],
         segs: impl IntoIterator<Item = &'d Vec<(f64, f64)>>,
@@ -73,13 +83,17 @@ where
     );
     let x = axis_range(x);
     let y = axis_range(y);
-    let (y, pos) = fit_legend(
-        &legend.data,
-        &legend.labels,
-        plot,
-        (x.start, x.end),
-        (y.start, y.end),
-    );
+    let (y, pos) = if legend.labels.is_empty() {
+        ((y.start, y.end), SeriesLabelPosition::UpperRight)
+    } else {
+        fit_legend(
+            &legend.data,
+            &legend.labels,
+            plot,
+            (x.start, x.end),
+            (y.start, y.end),
+        )
+    };
     let y = axis_range(y);
     const X_TICKS: usize = 9;
     const Y_TICKS: usize = 8;
@@ -220,22 +234,6 @@ where
     Ok(())
 }
 
-/// Each run's lines (`lines[k]` of `series[k]`) in its colour, with its legend entry.
-pub(super) fn draw_runs<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
-    series: &[Series<'_>],
-    lines: &[Vec<Vec<(f64, f64)>>],
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    for (k, (s, segs)) in series.iter().zip(lines).enumerate() {
-        draw_lines(chart, segs, line_style(k), Stroke::Solid)?;
-        legend_entry(chart, &s.label, line_style(k), Mark::Line)?;
-    }
-    Ok(())
-}
-
 /// The ±rho band of `trace` as filled polygons, with dashed boundary lines.
 pub(super) fn draw_envelope<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
@@ -282,9 +280,28 @@ where
     Ok(rest)
 }
 
-const ENVELOPE_LABEL: &str = "envelope ±rho(t)";
+/// The legend label of the envelope band.
+pub(super) const ENVELOPE_LABEL: &str = "envelope ±rho(t)";
 
-/// Panel "value vs time inside the ±rho envelope" (Fig. 1 (a), Fig. 2 (a)).
+/// The legend entry of the envelope band.
+pub(super) fn envelope_entry() -> Entry {
+    Entry::new(
+        Swatch::Box(ENVELOPE_FILL.mix(0.35).filled()),
+        ENVELOPE_LABEL,
+    )
+}
+
+/// The series whose `rho` draws the envelope: the longest trace (one that ran to the
+/// horizon, when any did).
+pub(super) fn envelope_source<'t>(series: &[Series<'t>]) -> &'t Trace {
+    series
+        .iter()
+        .max_by_key(|s| s.trace.len())
+        .map_or(series[0].trace, |s| s.trace)
+}
+
+/// Panel "value vs time inside the ±rho envelope" (Fig. 1 (a), Fig. 2 (a)), with the
+/// intervals where a run is outside shaded and the exit time of runs that stopped early.
 pub(super) fn envelope_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     text: &PanelText<'_>,
@@ -294,7 +311,7 @@ pub(super) fn envelope_panel<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let env = series[0].trace;
+    let env = envelope_source(series);
     let lines: Vec<Vec<Vec<(f64, f64)>>> = series
         .iter()
         .map(|s| segments(&s.trace.t, s.trace.e1.iter().copied()))
@@ -307,16 +324,11 @@ where
         y.add(e.lo);
         y.add(e.hi);
     }
-    let mut labels: Vec<&str> = vec![ENVELOPE_LABEL];
-    labels.extend(series.iter().map(|s| s.label.as_str()));
-    let legend = LegendSpec::new(&labels, lines.iter().flatten().chain(&upper).chain(&lower));
-    let (mut chart, pos) = panel(area, text, t_range, y.padded(0.06), &legend)?;
-
+    let (mut chart, _) = panel(area, text, t_range, y.padded(0.06), &LegendSpec::none())?;
+    shade_violations(&mut chart, series)?;
     draw_envelope(&mut chart, env)?;
-    let fill = ENVELOPE_FILL.mix(0.35).filled();
-    legend_entry(&mut chart, ENVELOPE_LABEL, fill, Mark::Box)?;
-    draw_runs(&mut chart, series, &lines)?;
-    draw_legend(&mut chart, pos)
+    draw_all(&mut chart, series, &lines)?;
+    label_exits(&mut chart, series, &lines)
 }
 
 /// Panel "one column vs time" for every series, with a zero line.
@@ -340,9 +352,7 @@ where
         y.add(e.lo);
         y.add(e.hi);
     }
-    let labels: Vec<&str> = series.iter().map(|s| s.label.as_str()).collect();
-    let legend = LegendSpec::new(&labels, lines.iter().flatten());
-    let (mut chart, pos) = panel(area, text, t_range, y.padded(0.06), &legend)?;
+    let (mut chart, _) = panel(area, text, t_range, y.padded(0.06), &LegendSpec::none())?;
     let (y_lo, y_hi) = {
         let r = chart.y_range();
         (r.start, r.end)
@@ -352,6 +362,5 @@ where
         let style = REFERENCE.mix(0.5).stroke_width(1);
         draw_lines(&mut chart, &zero, style, Stroke::Solid)?;
     }
-    draw_runs(&mut chart, series, &lines)?;
-    draw_legend(&mut chart, pos)
+    draw_all(&mut chart, series, &lines)
 }
