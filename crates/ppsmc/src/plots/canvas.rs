@@ -147,7 +147,8 @@ pub(super) fn render<F: Figure>(stem: &Path, size: (u32, u32), fig: &F) -> Resul
     let drawn = (|| -> Result<()> {
         let tmp = temp_in(dir, ".tmp.png")?;
         {
-            let root = BitMapBackend::new(tmp.path(), size).into_drawing_area();
+            let png = super::glyphs::Glyphs(BitMapBackend::new(tmp.path(), size));
+            let root = png.into_drawing_area();
             fig.draw(&root)?;
             root.present()?;
         }

@@ -15,6 +15,7 @@
 
 mod canvas;
 mod first_order;
+mod glyphs;
 mod heatmap;
 mod layout;
 mod legend;
