@@ -71,37 +71,28 @@ fn main() -> anyhow::Result<()> {
     base.e1[4000] = f64::NAN; // a gap: non-finite samples are skipped
     let barrier = synthetic(2.0, 1.6, 1.2, 0.0, 1e-3, 10.0);
     let series = [
-        plots::Series {
-            label: "PPF-aware SMC (paper)".into(),
-            trace: &ppf,
-        },
-        plots::Series {
-            label: "HG-FTSMC baseline (linear surface)".into(),
-            trace: &base,
-        },
-        plots::Series {
-            label: "barrier surface s = e2 + c xi".into(),
-            trace: &barrier,
-        },
+        plots::Series::new("PPF-aware SMC (paper)", &ppf, 0),
+        plots::Series::new("HG-FTSMC baseline (linear surface)", &base, 1),
+        plots::Series::new("barrier surface s = e2 + c xi", &barrier, 2),
     ];
     plots::second_order_figure(
         &dir.join("fig2"),
-        "Fig. 2: second-order plant, wn = 2, zeta = 0.15, e(0) = [2, -0.3], |u| <= 6.097",
+        &plots::Meta::new(
+            "Fig. 2: second-order plant, wn = 2, zeta = 0.15, e(0) = [2, -0.3], |u| <= 6.097",
+        ),
         &series,
     )?;
-    plots::second_order_figure(&dir.join("fig2_single"), "Fig. 2 (one run)", &series[..1])?;
+    plots::second_order_figure(
+        &dir.join("fig2_single"),
+        &plots::Meta::new("Fig. 2 (one run)"),
+        &series[..1],
+    )?;
 
     let x3 = first_order(3.0);
     let xm = first_order(-2.0);
     let fo = [
-        plots::Series {
-            label: "x0 = 3.0".into(),
-            trace: &x3,
-        },
-        plots::Series {
-            label: "x0 = -2.0 (extra)".into(),
-            trace: &xm,
-        },
+        plots::Series::new("x0 = 3.0", &x3, 3),
+        plots::Series::new("x0 = -2.0 (extra)", &xm, 4),
     ];
     let notes = vec![
         "x0 = 4.0 not simulated: |x0| >= rho0 = 4 (outside the envelope at t = 0)".to_string(),
@@ -110,7 +101,7 @@ fn main() -> anyhow::Result<()> {
     ];
     plots::first_order_figure(
         &dir.join("fig1"),
-        "Fig. 1: first-order plant x' = u + d, rho = (4 - 0.05) e^{-4t} + 0.05",
+        &plots::Meta::new("Fig. 1: first-order plant x' = u + d, rho = (4 - 0.05) e^{-4t} + 0.05"),
         &fo,
         &notes,
     )?;

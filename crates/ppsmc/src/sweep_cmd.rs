@@ -110,7 +110,7 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
         eprintln!("warning: no trace_{i}.csv: run {i} was not simulated");
     }
     if r.manifest.shard == [0, 1] {
-        draw_figures(&r.out, &r.manifest, &r.summary);
+        draw_figures(&r.out, &r.manifest, &r.summary, Some(sweep));
     }
     Ok(r)
 }
@@ -119,14 +119,20 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
 /// figure.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
     let r = sweep::merge(dirs, out)?;
-    draw_figures(out, &r.manifest, &r.summary);
+    draw_figures(out, &r.manifest, &r.summary, None);
     Ok(r.summary)
 }
 
-/// Draws the summary figures; one that cannot be drawn is a warning (the data files
-/// are already written).
-fn draw_figures(out: &Path, m: &Manifest, s: &Summary) {
-    for f in sweep::figures(m, s) {
+/// Draws the summary figures (with the theory's threshold when the loaded `sweep` is
+/// at hand; a sweep without axes gets the J_peak histogram read back from `runs.csv`);
+/// one that cannot be drawn is a warning (the data files are already written).
+fn draw_figures(out: &Path, m: &Manifest, s: &Summary, sweep: Option<&Sweep>) {
+    let mut figs = sweep::figures(m, s);
+    if let Some(sw) = sweep {
+        sweep::annotate(&mut figs, sw);
+    }
+    figs.extend(sweep::histogram(out, m, s));
+    for f in figs {
         if let Err(e) = draw(out, &f) {
             eprintln!("warning: summary figure not written: {e:#}");
             return;
@@ -137,14 +143,9 @@ fn draw_figures(out: &Path, m: &Manifest, s: &Summary) {
 fn draw(out: &Path, f: &Figure) -> Result<()> {
     let stem = out.join(&f.stem);
     match &f.kind {
-        FigureKind::Line(l) => {
-            let (x, y) = (&l.x_label, &l.y_label);
-            plots::sweep_line(&stem, &f.title, x, y, &l.xs, &l.median, &l.min, &l.max)
-        }
-        FigureKind::Heatmap(h) => {
-            let (x, y, z) = (&h.x_label, &h.y_label, &h.z_label);
-            plots::sweep_heatmap(&stem, &f.title, x, y, z, &h.xs, &h.ys, &h.values)
-        }
+        FigureKind::Line(l) => plots::line_figure(&stem, &f.title, l),
+        FigureKind::Heatmap(h) => plots::heatmap_figure(&stem, &f.title, h),
+        FigureKind::Histogram(h) => plots::histogram_figure(&stem, &f.title, h),
     }
 }
 

@@ -138,8 +138,8 @@ pub use merge::{MergeReport, merge};
 pub use record::{Record, StopCode};
 pub use run::{NoProgress, Progress, Shard, SweepOptions, SweepReport, run_sweep};
 pub use summary::{
-    Agg, AxisValue, Figure, FigureKind, GridPoint, Group, HeatmapFigure, LineFigure, Summary,
-    Worst, figures,
+    Agg, AxisValue, Figure, FigureKind, GridPoint, Group, HeatmapFigure, HistogramFigure,
+    LineFigure, Summary, Worst, annotate, figures, histogram, key_words,
 };
 
 /// Format tag of `sweep.json`.

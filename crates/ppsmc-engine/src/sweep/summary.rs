@@ -1,7 +1,7 @@
 //! `summary.json`: aggregates over all runs, per grid point and per axis value, and the
 //! worst run of each metric; the data of the summary figures.
 
-use super::file::{METRICS, Manifest, Stat};
+use super::file::{METRICS, Manifest, MetricName, Stat};
 use super::grid::grid_indices;
 use super::record::{Record, StopCode};
 use crate::montecarlo::DisturbanceDraw;
@@ -294,6 +294,26 @@ pub struct LineFigure {
     pub min: Vec<f64>,
     /// Largest per value.
     pub max: Vec<f64>,
+    /// The axis in words (`"surface slope c"`), when the key's last part is known.
+    pub x_words: Option<String>,
+    /// A horizontal reference line (J_peak = 1 when the metric is J_peak).
+    pub y_ref: Option<f64>,
+    /// The theory's threshold on the axis, c = sup(-rho') = lambda (rho0 - rho_inf),
+    /// when the axis is the surface slope c of an as-written law (see [`annotate`]).
+    pub threshold: Option<f64>,
+}
+
+/// The distribution of a metric over all runs (a sweep without axes, e.g. Monte Carlo).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HistogramFigure {
+    /// The metric (x label).
+    pub x_label: String,
+    /// Its finite values, one per run.
+    pub values: Vec<f64>,
+    /// The worst run: value and run index.
+    pub worst: Option<(f64, u64)>,
+    /// A reference value on the x axis (J_peak = 1).
+    pub reference: Option<f64>,
 }
 
 /// A statistic of a metric over two axes.
@@ -311,6 +331,12 @@ pub struct HeatmapFigure {
     pub ys: Vec<f64>,
     /// `values[i][j]` at (xs\[i\], ys\[j\]); NaN where there are no runs.
     pub values: Vec<Vec<f64>>,
+    /// The first axis in words, when known.
+    pub x_words: Option<String>,
+    /// The second axis in words, when known.
+    pub y_words: Option<String>,
+    /// The level of a contour line (J_peak = 1 when the metric is J_peak).
+    pub contour: Option<f64>,
 }
 
 /// What a summary figure shows.
@@ -320,6 +346,8 @@ pub enum FigureKind {
     Line(LineFigure),
     /// Two axes.
     Heatmap(HeatmapFigure),
+    /// No axis: the distribution over all runs.
+    Histogram(HistogramFigure),
 }
 
 /// One summary figure: file stem (`summary`, `summary_<k>`), title and data.
@@ -357,6 +385,9 @@ pub fn figures(m: &Manifest, s: &Summary) -> Vec<Figure> {
                 median: get(|g| g.median),
                 min: get(|g| g.min),
                 max: get(|g| g.max),
+                x_words: key_words(&a.key),
+                y_ref: (metric == MetricName::JPeak.name()).then_some(1.0),
+                threshold: None,
             }),
         })
     };
@@ -399,8 +430,100 @@ fn heatmap(m: &Manifest, s: &Summary, ax: &super::file::Axis, ay: &super::file::
             xs: ax.values.clone(),
             ys: ay.values.clone(),
             values,
+            x_words: key_words(&ax.key),
+            y_words: key_words(&ay.key),
+            contour: (metric == MetricName::JPeak.name()).then_some(1.0),
         }),
     }
+}
+
+/// The words for an axis key, from its last part (`controllers.ppf.c` -> "surface
+/// slope c"); `None` for a key this does not know.
+pub fn key_words(key: &str) -> Option<String> {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    let words = match last {
+        "c" => "surface slope c",
+        "lambda" => "PPF decay rate lambda",
+        "rho0" => "initial envelope width rho0",
+        "rho_inf" => "final envelope width rho_inf",
+        "u_max" => "actuator limit u_max",
+        "k0" => "outer gain k0",
+        "k1" => "gain k1",
+        "gamma" => "gain exponent gamma",
+        "eps0" => "gain eps0",
+        "eps" => "gain eps",
+        "delta" => "sign smoothing delta",
+        "amplitude" => "disturbance amplitude",
+        "omega" => "disturbance frequency omega",
+        "dt" => "time step dt",
+        "t_end" => "horizon t_end",
+        _ => return None,
+    };
+    Some(words.to_string())
+}
+
+/// Adds what only the sweep's scenarios know to its figures: the theory's threshold
+/// c = sup(-rho') = lambda (rho0 - rho_inf) on a line over `controllers.<C>.c` when
+/// controller C is the as-written PPF law (its surface e2 + c e1/rho holds the envelope
+/// only for c above it; from the first grid point's PPF, so only when no PPF key is
+/// swept).
+pub fn annotate(figures: &mut [Figure], sweep: &super::Sweep) {
+    let Some(p) = sweep.points.first() else {
+        return;
+    };
+    let m = &sweep.manifest;
+    if p.def.spec.law != ppsmc_core::prelude::LawKind::PpfAsWritten
+        || m.axes.iter().any(|a| a.key.starts_with("ppf."))
+    {
+        return;
+    }
+    let c_key = format!("controllers.{}.c", m.controller);
+    let ppf = &p.scn.ppf;
+    let c_star = ppf.lambda() * (ppf.rho0() - ppf.rho_inf());
+    for f in figures {
+        if let FigureKind::Line(l) = &mut f.kind
+            && l.x_label == c_key
+        {
+            l.threshold = Some(c_star);
+        }
+    }
+}
+
+/// The J_peak histogram of a sweep without axes, from `runs.csv` in `out` (`None`
+/// when the sweep has axes, one run, or its file cannot be read).
+pub fn histogram(out: &std::path::Path, m: &Manifest, s: &Summary) -> Option<Figure> {
+    if !m.axes.is_empty() || m.runs_total < 2 {
+        return None;
+    }
+    let text = std::fs::read_to_string(out.join("runs.csv")).ok()?;
+    let mut rd = super::runs_csv::reader(&text);
+    let metric = MetricName::JPeak;
+    let values: Vec<f64> = rd
+        .records()
+        .filter_map(|r| r.ok())
+        .filter_map(|r| super::runs_csv::parse_row(m, &r).ok())
+        .map(|r| r.metric(metric))
+        .filter(|v| v.is_finite())
+        .collect();
+    if values.is_empty() {
+        return None;
+    }
+    let name = metric.name();
+    let worst = s.worst_case.get(name).map(|w| (w.value, w.index));
+    Some(Figure {
+        stem: "summary".into(),
+        title: format!(
+            "{}: {name} of {} runs (|e1| <= rho held where {name} <= 1)",
+            m.name,
+            values.len()
+        ),
+        kind: FigureKind::Histogram(HistogramFigure {
+            x_label: format!("{name} = max |e1|/rho [-]"),
+            values,
+            worst,
+            reference: Some(1.0),
+        }),
+    })
 }
 
 #[cfg(test)]

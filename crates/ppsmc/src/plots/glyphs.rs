@@ -11,12 +11,11 @@
 //! passed to the wrapped backend; the SVG backend writes `<text>` and needs no fix.
 
 use ab_glyph::{Font as _, FontRef, ScaleFont as _, point};
-use plotters_backend::{
-    BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingBackend,
-    DrawingErrorKind,
-};
 use plotters_backend::FontStyle;
 use plotters_backend::text_anchor::{HPos, VPos};
+use plotters_backend::{
+    BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingBackend, DrawingErrorKind,
+};
 
 /// A backend whose text is drawn by [`draw_glyphs`].
 pub(super) struct Glyphs<DB>(pub(super) DB);

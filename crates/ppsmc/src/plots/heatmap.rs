@@ -10,7 +10,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::canvas::{AXIS, AXIS_DESC_PX, Chart, Figure, TICK_PX, font};
 use super::layout::{Extent, axis_range, clamp_coord, tick_formatter};
-use super::panel::{plot_px, titled};
+use super::panel::{KEY_STRIP, key_below, plot_px, titled};
 use crate::format;
 
 /// Colour of a cell without a value.
@@ -24,6 +24,8 @@ pub(super) struct HeatmapFig<'s> {
     pub(super) title: &'s str,
     /// Description of the x axis.
     pub(super) x_label: &'s str,
+    /// The axis key path written below the x description (when that is in words).
+    pub(super) x_key: Option<&'s str>,
     /// Description of the y axis.
     pub(super) y_label: &'s str,
     /// Description of the colour bar.
@@ -34,7 +36,12 @@ pub(super) struct HeatmapFig<'s> {
     pub(super) ys: &'s [f64],
     /// One row per x value, one value per y value.
     pub(super) values: &'s [Vec<f64>],
+    /// The level whose contour is drawn (between cells on either side of it).
+    pub(super) contour: Option<f64>,
 }
+
+/// Colour of the contour line.
+const CONTOUR: RGBColor = RGBColor(230, 30, 30);
 
 /// The viridis colour map (matplotlib's), `f` in [0, 1] (clamped; NaN is the low end).
 fn viridis(f: f64) -> RGBColor {
@@ -73,6 +80,7 @@ impl HeatmapFig<'_> {
     fn draw_grid<DB: DrawingBackend>(
         &self,
         main: &DrawingArea<DB, Shift>,
+        foot: &DrawingArea<DB, Shift>,
         z: &Range<f64>,
     ) -> Result<()>
     where
@@ -119,7 +127,47 @@ impl HeatmapFig<'_> {
             .axis_style(AXIS)
             .set_all_tick_mark_size(5)
             .draw()?;
-        self.draw_cells(&mut chart, z)
+        self.draw_cells(&mut chart, z)?;
+        self.draw_contour(&mut chart)?;
+        if let Some(key) = self.x_key {
+            key_below(foot, chart.plotting_area().get_pixel_range().0, key)?;
+        }
+        Ok(())
+    }
+
+    /// The contour at `contour` on the cell grid: the cell edges between a cell at or
+    /// below the level and a neighbour above it (cells without a value have no side).
+    fn draw_contour<'a, DB: DrawingBackend + 'a>(&self, chart: &mut Chart<'a, DB>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let Some(level) = self.contour else {
+            return Ok(());
+        };
+        let side = |i: usize, j: usize| -> Option<bool> {
+            let v = *self.values.get(i)?.get(j)?;
+            v.is_finite().then_some(v > level)
+        };
+        let mut edges: Vec<[(f64, f64); 2]> = Vec::new();
+        for i in 0..self.xs.len() {
+            for j in 0..self.ys.len() {
+                let (x, y) = (i as f64, j as f64);
+                let Some(a) = side(i, j) else { continue };
+                if side(i + 1, j).is_some_and(|b| b != a) {
+                    edges.push([(x + 0.5, y - 0.5), (x + 0.5, y + 0.5)]);
+                }
+                if side(i, j + 1).is_some_and(|b| b != a) {
+                    edges.push([(x - 0.5, y + 0.5), (x + 0.5, y + 0.5)]);
+                }
+            }
+        }
+        let style = CONTOUR.stroke_width(4);
+        chart.draw_series(
+            edges
+                .into_iter()
+                .map(|e| PathElement::new(e.to_vec(), style)),
+        )?;
+        Ok(())
     }
 
     /// The cells, and their values when the cells are large enough to hold them.
@@ -228,6 +276,12 @@ impl HeatmapFig<'_> {
             [(0.0, z_lo), (1.0, z_hi)],
             AXIS.stroke_width(1),
         )))?;
+        if let Some(level) = self.contour.filter(|l| *l > z_lo && *l < z_hi) {
+            cb.draw_series(std::iter::once(PathElement::new(
+                vec![(0.0, level), (1.0, level)],
+                CONTOUR.stroke_width(4),
+            )))?;
+        }
         Ok(())
     }
 }
@@ -240,10 +294,40 @@ impl Figure for HeatmapFig<'_> {
         let body = titled(root, self.title)?;
         let body = body.margin(0, 10, 10, 10);
         let (w, _) = body.dim_in_pixel();
+        let (_, h) = body.dim_in_pixel();
+        let (body, foot) = body.split_vertically(h.saturating_sub(KEY_STRIP));
         let (main, bar) = body.split_horizontally(w.saturating_sub(170));
         let z = self.z_range();
-        self.draw_grid(&main, &z)?;
-        self.draw_colour_bar(&bar, z)
+        self.draw_grid(&main, &foot, &z)?;
+        self.draw_colour_bar(&bar, z)?;
+        self.contour_note(&foot)
+    }
+}
+
+impl HeatmapFig<'_> {
+    /// "red line: <z> = level" at the right of the foot strip, when a contour is drawn.
+    fn contour_note<DB: DrawingBackend>(&self, foot: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let Some(level) = self.contour else {
+            return Ok(());
+        };
+        let (w, _) = foot.dim_in_pixel();
+        let x = w as i32 - 10;
+        let style = font(TICK_PX).into_text_style(foot).pos(Pos::new(HPos::Right, VPos::Top));
+        let text = format!(
+            "red line: {} = {} (between cells below and above it)",
+            self.z_label,
+            format::short(level)
+        );
+        let tw = super::canvas::text_width(TICK_PX, &text) as i32;
+        foot.draw(&PathElement::new(
+            vec![(x - tw - 40, 8), (x - tw - 10, 8)],
+            CONTOUR.stroke_width(4),
+        ))?;
+        foot.draw(&Text::new(text, (x, 0), style))?;
+        Ok(())
     }
 }
 

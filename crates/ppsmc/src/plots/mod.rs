@@ -17,6 +17,7 @@ mod canvas;
 mod first_order;
 mod glyphs;
 mod heatmap;
+mod histogram;
 mod layout;
 mod legend;
 mod panel;
@@ -34,6 +35,7 @@ use ppsmc_sim::prelude::Stop;
 use ppsmc_sim::trace::Trace;
 
 pub use crate::scenario::Labels;
+use ppsmc_engine::sweep::{HeatmapFigure, HistogramFigure, LineFigure};
 
 use canvas::render;
 
@@ -98,6 +100,25 @@ pub struct Meta<'a> {
     pub labels: &'a Labels,
     /// The horizon t_end, s (`None`: the longest trace's end).
     pub t_end: Option<f64>,
+}
+
+/// The neutral labels ("e1", "e2", "u", "t [s]").
+static NEUTRAL: Labels = Labels {
+    e1: None,
+    e2: None,
+    u: None,
+    time: None,
+};
+
+impl<'a> Meta<'a> {
+    /// Title `title` with neutral labels and the time axis ending with the longest trace.
+    pub fn new(title: &'a str) -> Self {
+        Self {
+            title,
+            labels: &NEUTRAL,
+            t_end: None,
+        }
+    }
 }
 
 /// Width of the run figures (Fig. 1, Fig. 2), pixels.
@@ -193,26 +214,50 @@ pub fn sweep_line(
     min: &[f64],
     max: &[f64],
 ) -> Result<()> {
-    if xs.is_empty() {
+    let fig = LineFigure {
+        x_label: x_label.to_string(),
+        y_label: y_label.to_string(),
+        xs: xs.to_vec(),
+        median: median.to_vec(),
+        min: min.to_vec(),
+        max: max.to_vec(),
+        x_words: None,
+        y_ref: None,
+        threshold: None,
+    };
+    line_figure(stem, title, &fig)
+}
+
+/// Writes `<stem>.png` and `<stem>.svg` of a sweep's line figure: the median line over
+/// the min..max band, with the axis in words (the key path below), the horizontal
+/// reference line `y_ref` (J_peak = 1) and the theory's threshold on the axis when set.
+///
+/// # Errors
+/// If the data are empty or of different lengths, or a file cannot be written.
+pub fn line_figure(stem: &Path, title: &str, l: &LineFigure) -> Result<()> {
+    let n = l.xs.len();
+    if n == 0 {
         bail!("sweep_line {title:?}: no points to plot");
     }
-    if median.len() != xs.len() || min.len() != xs.len() || max.len() != xs.len() {
+    if l.median.len() != n || l.min.len() != n || l.max.len() != n {
         bail!(
-            "sweep_line {title:?}: length mismatch (xs {}, median {}, min {}, max {})",
-            xs.len(),
-            median.len(),
-            min.len(),
-            max.len()
+            "sweep_line {title:?}: length mismatch (xs {n}, median {}, min {}, max {})",
+            l.median.len(),
+            l.min.len(),
+            l.max.len()
         );
     }
     let fig = sweep::SweepLineFig {
         title,
-        x_label,
-        y_label,
-        xs,
-        median,
-        min,
-        max,
+        x_label: l.x_words.as_deref().unwrap_or(&l.x_label),
+        x_key: l.x_words.as_ref().map(|_| l.x_label.as_str()),
+        y_label: &l.y_label,
+        xs: &l.xs,
+        median: &l.median,
+        min: &l.min,
+        max: &l.max,
+        y_ref: l.y_ref,
+        threshold: l.threshold,
     };
     render(stem, SWEEP_LINE_SIZE, &fig)
 }
@@ -239,6 +284,29 @@ pub fn sweep_heatmap(
     ys: &[f64],
     values: &[Vec<f64>],
 ) -> Result<()> {
+    let fig = HeatmapFigure {
+        x_label: x_label.to_string(),
+        y_label: y_label.to_string(),
+        z_label: z_label.to_string(),
+        xs: xs.to_vec(),
+        ys: ys.to_vec(),
+        values: values.to_vec(),
+        x_words: None,
+        y_words: None,
+        contour: None,
+    };
+    heatmap_figure(stem, title, &fig)
+}
+
+/// Writes `<stem>.png` and `<stem>.svg` of a sweep's heat map (see [`sweep_heatmap`]),
+/// with the axes in words (key paths below or beside) and the contour at `contour`
+/// (J_peak = 1) drawn as the boundary between the cells on either side of it.
+///
+/// # Errors
+/// If the grid is empty or its shape does not match the axes, or a file cannot be
+/// written.
+pub fn heatmap_figure(stem: &Path, title: &str, h: &HeatmapFigure) -> Result<()> {
+    let (xs, ys, values) = (&h.xs, &h.ys, &h.values);
     if xs.is_empty() || ys.is_empty() {
         bail!(
             "sweep_heatmap {title:?}: empty axis (xs {}, ys {})",
@@ -260,16 +328,34 @@ pub fn sweep_heatmap(
             ys.len()
         );
     }
+    let y_label = match &h.y_words {
+        Some(w) => format!("{w}  ({})", h.y_label),
+        None => h.y_label.clone(),
+    };
     let fig = heatmap::HeatmapFig {
         title,
-        x_label,
-        y_label,
-        z_label,
+        x_label: h.x_words.as_deref().unwrap_or(&h.x_label),
+        x_key: h.x_words.as_ref().map(|_| h.x_label.as_str()),
+        y_label: &y_label,
+        z_label: &h.z_label,
         xs,
         ys,
         values,
+        contour: h.contour,
     };
     render(stem, HEATMAP_SIZE, &fig)
+}
+
+/// Writes `<stem>.png` and `<stem>.svg`: the histogram of a metric over all runs, with
+/// the reference line (J_peak = 1: the envelope's edge) and the worst run marked.
+///
+/// # Errors
+/// If there is no finite value, or a file cannot be written.
+pub fn histogram_figure(stem: &Path, title: &str, h: &HistogramFigure) -> Result<()> {
+    if !h.values.iter().any(|v| v.is_finite()) {
+        bail!("histogram {title:?}: no finite value to plot");
+    }
+    render(stem, SWEEP_LINE_SIZE, &histogram::HistogramFig { title, h })
 }
 
 fn check_series(series: &[Series<'_>]) -> Result<()> {

@@ -364,3 +364,24 @@ where
     }
     draw_all(&mut chart, series, &lines)
 }
+
+/// Height of the strip below a sweep figure's chart that holds the axis key path.
+pub(super) const KEY_STRIP: u32 = 26;
+
+/// Writes `key` (an axis key path such as `controllers.ppf.c`) in grey in `foot`,
+/// centred under the pixel columns `x_px` (backend coordinates) of the plot above.
+pub(super) fn key_below<DB: DrawingBackend>(
+    foot: &DrawingArea<DB, Shift>,
+    x_px: std::ops::Range<i32>,
+    key: &str,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let x = (x_px.start + x_px.end) / 2 - foot.get_base_pixel().0;
+    let style = font(TICK_PX)
+        .color(&RGBColor(90, 90, 90))
+        .pos(Pos::new(HPos::Center, VPos::Top));
+    foot.draw(&Text::new(format!("({key})"), (x, 0), style))?;
+    Ok(())
+}

@@ -51,7 +51,7 @@ pub(super) fn legend(series: &[Series<'_>]) -> Vec<Entry> {
         Swatch::Line(BLACK.stroke_width(2), Dash::Dashed(9, 6)),
         LIMIT_LABEL,
     ));
-    if let Some((_, label)) = final_envelope(series, (f64::NEG_INFINITY, f64::INFINITY)) {
+    if let Some((_, label)) = final_envelope(series, phase_x_range(&phase_lines(series))) {
         out.push(Entry::new(
             Swatch::Line(REFERENCE.mix(0.7).stroke_width(1), Dash::Dashed(9, 6)),
             format!("{label} (phase portrait)"),
@@ -200,6 +200,23 @@ fn final_envelope(series: &[Series<'_>], x_range: (f64, f64)) -> Option<(Vec<f64
     Some((finals, label))
 }
 
+/// The phase-portrait lines (e1, e2) of every run.
+fn phase_lines(series: &[Series<'_>]) -> Vec<Vec<Vec<(f64, f64)>>> {
+    series
+        .iter()
+        .map(|s| segments(&s.trace.e1, s.trace.e2.iter().copied()))
+        .collect()
+}
+
+/// The e1 range of the phase portrait.
+fn phase_x_range(phase: &[Vec<Vec<(f64, f64)>>]) -> (f64, f64) {
+    let mut x = Extent::new();
+    for p in phase.iter().flatten().flatten() {
+        x.add(p.0);
+    }
+    x.padded(0.06)
+}
+
 /// (d) The phase portrait e2 vs e1 of every run, with the final envelope and a marker at
 /// each distinct start.
 fn phase_panel<DB: DrawingBackend>(
@@ -211,17 +228,12 @@ fn phase_panel<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let phase: Vec<Vec<Vec<(f64, f64)>>> = series
-        .iter()
-        .map(|s| segments(&s.trace.e1, s.trace.e2.iter().copied()))
-        .collect();
-    let mut x = Extent::new();
+    let phase = phase_lines(series);
     let mut y = Extent::new();
     for p in phase.iter().flatten().flatten() {
-        x.add(p.0);
         y.add(p.1);
     }
-    let x_range = x.padded(0.06);
+    let x_range = phase_x_range(&phase);
     let (mut chart, _) = panel(
         area,
         &PanelText {

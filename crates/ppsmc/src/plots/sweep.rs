@@ -8,8 +8,10 @@ use plotters::prelude::*;
 use super::canvas::{Chart, Figure, colour};
 use super::layout::{Extent, clamp_coord, segments};
 use super::panel::{
-    LegendSpec, Mark, PanelText, Stroke, draw_legend, draw_lines, legend_entry, panel, titled,
+    KEY_STRIP, LegendSpec, Mark, PanelText, Stroke, draw_legend, draw_lines, key_below,
+    legend_entry, panel, titled,
 };
+use crate::format;
 
 const BAND_LABEL: &str = "min..max";
 const MEDIAN_LABEL: &str = "median";
@@ -20,6 +22,8 @@ pub(super) struct SweepLineFig<'s> {
     pub(super) title: &'s str,
     /// Description of the x axis.
     pub(super) x_label: &'s str,
+    /// The axis key path written below the x description (when that is in words).
+    pub(super) x_key: Option<&'s str>,
     /// Description of the y axis.
     pub(super) y_label: &'s str,
     /// The swept values.
@@ -30,6 +34,10 @@ pub(super) struct SweepLineFig<'s> {
     pub(super) min: &'s [f64],
     /// The largest value at each swept value.
     pub(super) max: &'s [f64],
+    /// A horizontal reference line (J_peak = 1).
+    pub(super) y_ref: Option<f64>,
+    /// The theory's threshold on the x axis.
+    pub(super) threshold: Option<f64>,
 }
 
 /// Runs of consecutive points (x, min, max) where min and max are both finite.
@@ -64,6 +72,36 @@ impl SweepLineFig<'_> {
     }
 }
 
+impl SweepLineFig<'_> {
+    /// The reference lines (label, line, colour): y = y_ref across the plot and the
+    /// theory's threshold x = c* from bottom to top.
+    fn reference_lines(
+        &self,
+        x: (f64, f64),
+        y: (f64, f64),
+    ) -> Vec<(String, Vec<(f64, f64)>, RGBColor)> {
+        let mut out = Vec::new();
+        if let Some(r) = self.y_ref {
+            out.push((
+                format!("{} = {} (envelope edge)", self.y_label, format::short(r)),
+                vec![(x.0, r), (x.1, r)],
+                RGBColor(214, 39, 40),
+            ));
+        }
+        if let Some(c) = self.threshold {
+            out.push((
+                format!(
+                    "theory: c > sup(-rho') = lambda (rho0 - rho_inf) = {}",
+                    format::short(c)
+                ),
+                vec![(c, y.0), (c, y.1)],
+                RGBColor(40, 40, 40),
+            ));
+        }
+        out
+    }
+}
+
 impl Figure for SweepLineFig<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
     where
@@ -71,6 +109,8 @@ impl Figure for SweepLineFig<'_> {
     {
         let body = titled(root, self.title)?;
         let body = body.margin(0, 10, 10, 10);
+        let (_, body_h) = body.dim_in_pixel();
+        let (body, foot) = body.split_vertically(body_h.saturating_sub(KEY_STRIP));
         let order = self.order();
         let mut x = Extent::new();
         let mut y = Extent::new();
@@ -80,6 +120,8 @@ impl Figure for SweepLineFig<'_> {
                 y.add(v);
             }
         }
+        y.add_all(self.y_ref.iter());
+        x.add_all(self.threshold.iter());
         let band_runs = self.band_runs(&order);
         let med = segments(
             order.iter().map(|&i| &self.xs[i]),
@@ -91,7 +133,12 @@ impl Figure for SweepLineFig<'_> {
             edges.push(run.iter().map(|&(xv, lo, _)| (xv, lo)).collect());
         }
 
-        let legend = LegendSpec::new(&[BAND_LABEL, MEDIAN_LABEL], med.iter().chain(&edges));
+        let (x_range, y_range) = (x.padded(0.04), y.padded(0.08));
+        let refs = self.reference_lines(x_range, y_range);
+        let mut labels = vec![BAND_LABEL, MEDIAN_LABEL];
+        labels.extend(refs.iter().map(|(l, _, _)| l.as_str()));
+        let ref_segs: Vec<Vec<(f64, f64)>> = refs.iter().map(|(_, s, _)| s.clone()).collect();
+        let legend = LegendSpec::new(&labels, med.iter().chain(&edges).chain(&ref_segs));
         let (mut chart, pos) = panel(
             &body,
             &PanelText {
@@ -99,13 +146,24 @@ impl Figure for SweepLineFig<'_> {
                 x_desc: self.x_label,
                 y_desc: self.y_label,
             },
-            x.padded(0.04),
-            y.padded(0.08),
+            x_range,
+            y_range,
             &legend,
         )?;
         draw_band(&mut chart, &band_runs, &edges)?;
+        let (xr, yr) = (chart.x_range(), chart.y_range());
+        let refs = self.reference_lines((xr.start, xr.end), (yr.start, yr.end));
+        for (label, seg, colour) in &refs {
+            let style = colour.stroke_width(2);
+            draw_lines(&mut chart, std::slice::from_ref(seg), style, Stroke::Dashed)?;
+            legend_entry(&mut chart, label, style, Mark::Dashed)?;
+        }
         draw_median(&mut chart, &med)?;
-        draw_legend(&mut chart, pos)
+        draw_legend(&mut chart, pos)?;
+        if let Some(key) = self.x_key {
+            key_below(&foot, chart.plotting_area().get_pixel_range().0, key)?;
+        }
+        Ok(())
     }
 }
 

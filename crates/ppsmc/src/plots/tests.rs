@@ -49,13 +49,10 @@ fn longest_number_in_text(svg: &str) -> usize {
 fn empty_trace_is_an_error() {
     let dir = std::env::temp_dir().join(format!("ppsmc-plots-empty-{}", std::process::id()));
     let empty = Trace::default();
-    let s = [Series {
-        label: "empty".into(),
-        trace: &empty,
-    }];
-    assert!(second_order_figure(&dir.join("f2"), "t", &s).is_err());
-    assert!(first_order_figure(&dir.join("f1"), "t", &s, &[]).is_err());
-    assert!(second_order_figure(&dir.join("f2"), "t", &[]).is_err());
+    let s = [Series::new("empty", &empty, 0)];
+    assert!(second_order_figure(&dir.join("f2"), &Meta::new("t"), &s).is_err());
+    assert!(first_order_figure(&dir.join("f1"), &Meta::new("t"), &s, &[]).is_err());
+    assert!(second_order_figure(&dir.join("f2"), &Meta::new("t"), &[]).is_err());
     assert!(sweep_line(&dir.join("l"), "t", "x", "y", &[], &[], &[], &[]).is_err());
     assert!(sweep_heatmap(&dir.join("h"), "t", "x", "y", "z", &[1.0], &[1.0], &[]).is_err());
     let _ = std::fs::remove_dir_all(&dir);
@@ -67,12 +64,9 @@ fn writes_png_and_svg_and_skips_non_finite() {
     let mut tr = trace(300);
     tr.e1[10] = f64::NAN;
     tr.e2[20] = f64::INFINITY;
-    let s = [Series {
-        label: "run".into(),
-        trace: &tr,
-    }];
-    second_order_figure(&dir.join("f2"), "Fig 2", &s).unwrap();
-    first_order_figure(&dir.join("f1"), "Fig 1", &s, &["a note".into()]).unwrap();
+    let s = [Series::new("run", &tr, 1)];
+    second_order_figure(&dir.join("f2"), &Meta::new("Fig 2"), &s).unwrap();
+    first_order_figure(&dir.join("f1"), &Meta::new("Fig 1"), &s, &["a note".into()]).unwrap();
     sweep_line(
         &dir.join("l"),
         "sweep",
@@ -115,23 +109,20 @@ fn degenerate_inputs_do_not_panic() {
     let mut huge = trace(200);
     huge.e1[150] = 1e12;
     let s = [
-        Series {
-            label: "one point".into(),
-            trace: &one,
-        },
-        Series {
-            label: "all NaN".into(),
-            trace: &nan,
-        },
-        Series {
-            label: "blow-up".into(),
-            trace: &huge,
-        },
+        Series::new("one point", &one, 2),
+        Series::new("all NaN", &nan, 3),
+        Series::new("blow-up", &huge, 4),
     ];
-    second_order_figure(&dir.join("f2"), "degenerate", &s).unwrap();
-    second_order_figure(&dir.join("f2b"), "one", &s[..1]).unwrap();
-    second_order_figure(&dir.join("f2c"), "nan", &s[1..2]).unwrap();
-    first_order_figure(&dir.join("f1"), "degenerate", &s, &[String::new()]).unwrap();
+    second_order_figure(&dir.join("f2"), &Meta::new("degenerate"), &s).unwrap();
+    second_order_figure(&dir.join("f2b"), &Meta::new("one"), &s[..1]).unwrap();
+    second_order_figure(&dir.join("f2c"), &Meta::new("nan"), &s[1..2]).unwrap();
+    first_order_figure(
+        &dir.join("f1"),
+        &Meta::new("degenerate"),
+        &s,
+        &[String::new()],
+    )
+    .unwrap();
     sweep_line(
         &dir.join("l"),
         "one",
@@ -214,23 +205,17 @@ fn extreme_values_render_and_finish() {
     let stem = dir.path().to_path_buf();
     let series = || {
         vec![
-            Series {
-                label: "blow-up".into(),
-                trace: &traces[0],
-            },
-            Series {
-                label: "tame".into(),
-                trace: &traces[1],
-            },
+            Series::new("blow-up", &traces[0], 5),
+            Series::new("tame", &traces[1], 6),
         ]
     };
     let d = stem.clone();
     within_a_minute("second_order_figure", move || {
-        second_order_figure(&d.join("f2"), "rho0 = 1e308", &series())
+        second_order_figure(&d.join("f2"), &Meta::new("rho0 = 1e308"), &series())
     });
     let d = stem.clone();
     within_a_minute("first_order_figure", move || {
-        first_order_figure(&d.join("f1"), "rho0 = 1e308", &series(), &[])
+        first_order_figure(&d.join("f1"), &Meta::new("rho0 = 1e308"), &series(), &[])
     });
     let d = stem.clone();
     within_a_minute("sweep_line", move || {
