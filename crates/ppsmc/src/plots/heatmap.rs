@@ -315,7 +315,9 @@ impl HeatmapFig<'_> {
         };
         let (w, _) = foot.dim_in_pixel();
         let x = w as i32 - 10;
-        let style = font(TICK_PX).into_text_style(foot).pos(Pos::new(HPos::Right, VPos::Top));
+        let style = font(TICK_PX)
+            .into_text_style(foot)
+            .pos(Pos::new(HPos::Right, VPos::Top));
         let text = format!(
             "red line: {} = {} (between cells below and above it)",
             self.z_label,

@@ -66,7 +66,9 @@ impl Figure for HistogramFig<'_> {
             .zip(&counts)
             .map(|(e, &c)| {
                 let mid = (e[0] + e[1]) / 2.0;
-                (0..=8).map(|k| (mid, c as f64 * f64::from(k) / 8.0)).collect()
+                (0..=8)
+                    .map(|k| (mid, c as f64 * f64::from(k) / 8.0))
+                    .collect()
             })
             .collect();
         let legend = LegendSpec::new(&labels, outline.iter());
@@ -96,8 +98,8 @@ impl Figure for HistogramFig<'_> {
             let seg = vec![vec![(v, 0.0), (v, y_top)]];
             draw_lines(&mut chart, &seg, style, Stroke::Solid)?;
             chart.draw_series(std::iter::once(TriangleMarker::new(
-                (v, y_top * 0.97),
-                9,
+                (v, y_top * 0.015),
+                10,
                 BLACK.filled(),
             )))?;
             legend_entry(&mut chart, label, style, Mark::Line)?;

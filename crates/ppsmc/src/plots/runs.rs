@@ -151,8 +151,13 @@ pub(super) fn violations(s: &Series<'_>) -> Vec<(f64, f64)> {
     out
 }
 
-/// Shades, over the whole height of `chart`, each interval where a run has |e1| > rho,
-/// in that run's colour.
+/// Above this many runs with violations, they are drawn as bars along the top of the
+/// panel (one row per run) instead of shaded over its height.
+const MAX_SHADED: usize = 3;
+
+/// Marks each interval where a run has |e1| > rho, in that run's colour: shaded over
+/// the whole height of `chart` for up to [`MAX_SHADED`] such runs, else as a bar in a
+/// row of its own along the top (overlaid shades of many runs cannot be told apart).
 pub(super) fn shade_violations<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     series: &[Series<'_>],
@@ -161,16 +166,38 @@ where
     DB::ErrorType: 'static,
 {
     let y = chart.y_range();
-    for s in series {
-        let fill = colour(s.group).mix(0.12).filled();
-        for (t0, t1) in violations(s) {
+    let marked: Vec<(&Series<'_>, Vec<(f64, f64)>)> = series
+        .iter()
+        .map(|s| (s, violations(s)))
+        .filter(|(_, v)| !v.is_empty())
+        .collect();
+    let rows = marked.len() > MAX_SHADED;
+    let row_h = (y.end - y.start) * 0.018;
+    for (k, (s, intervals)) in marked.iter().enumerate() {
+        let (lo, hi, fill) = if rows {
+            let hi = y.end - row_h * k as f64;
+            (hi - row_h * 0.8, hi, stroke(s).color.mix(0.9).filled())
+        } else {
+            (y.start, y.end, colour(s.group).mix(0.12).filled())
+        };
+        for &(t0, t1) in intervals {
             chart.draw_series(std::iter::once(Rectangle::new(
-                [(t0, y.start), (t1.max(t0), y.end)],
+                [(t0, lo), (t1.max(t0), hi)],
                 fill,
             )))?;
         }
     }
     Ok(())
+}
+
+/// The legend text of the violation marks.
+fn violation_label(series: &[Series<'_>]) -> &'static str {
+    let n = series.iter().filter(|s| !violations(s).is_empty()).count();
+    if n > MAX_SHADED {
+        "|e1| > rho: bars along the top of (a) and (b), one row per run, in its colour"
+    } else {
+        "|e1| > rho (shaded in the run's colour)"
+    }
 }
 
 /// A hollow black circle at each distinct first point of `lines` (runs from the same
@@ -222,7 +249,8 @@ pub(super) fn entries(series: &[Series<'_>]) -> Vec<Entry> {
     if variants.len() > 1 {
         for &v in &variants {
             if let Some(s) = series.iter().find(|s| s.variant == v) {
-                let grey = RGBColor(90, 90, 90).stroke_width(2);
+                let g = if v >= 4 { 170 } else { 90 };
+                let grey = RGBColor(g, g, g).stroke_width(2);
                 out.push(Entry::new(
                     Swatch::Line(grey, Dash::of(v)),
                     s.variant_label.clone(),
@@ -232,10 +260,7 @@ pub(super) fn entries(series: &[Series<'_>]) -> Vec<Entry> {
     }
     if let Some(v) = series.iter().find(|s| !violations(s).is_empty()) {
         let fill = colour(v.group).mix(0.2).filled();
-        out.push(Entry::new(
-            Swatch::Box(fill),
-            "|e1| > rho (shaded in the run's colour)",
-        ));
+        out.push(Entry::new(Swatch::Box(fill), violation_label(series)));
     }
     if series.iter().any(|s| exit_time(s).is_some()) {
         out.push(Entry::new(

@@ -137,7 +137,19 @@ impl Figure for SweepLineFig<'_> {
         let refs = self.reference_lines(x_range, y_range);
         let mut labels = vec![BAND_LABEL, MEDIAN_LABEL];
         labels.extend(refs.iter().map(|(l, _, _)| l.as_str()));
-        let ref_segs: Vec<Vec<(f64, f64)>> = refs.iter().map(|(_, s, _)| s.clone()).collect();
+        // Reference lines as many points, so that the legend avoids them.
+        let ref_segs: Vec<Vec<(f64, f64)>> = refs
+            .iter()
+            .map(|(_, s, _)| {
+                let (a, b) = (s[0], s[s.len() - 1]);
+                (0..=32)
+                    .map(|k| {
+                        let f = f64::from(k) / 32.0;
+                        (a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f)
+                    })
+                    .collect()
+            })
+            .collect();
         let legend = LegendSpec::new(&labels, med.iter().chain(&edges).chain(&ref_segs));
         let (mut chart, pos) = panel(
             &body,
@@ -151,8 +163,9 @@ impl Figure for SweepLineFig<'_> {
             &legend,
         )?;
         draw_band(&mut chart, &band_runs, &edges)?;
-        let (xr, yr) = (chart.x_range(), chart.y_range());
-        let refs = self.reference_lines((xr.start, xr.end), (yr.start, yr.end));
+        // The lines end at the data's top: a legend placed above the data stays clear.
+        let yr = chart.y_range();
+        let refs = self.reference_lines(x_range, (yr.start, y_range.1));
         for (label, seg, colour) in &refs {
             let style = colour.stroke_width(2);
             draw_lines(&mut chart, std::slice::from_ref(seg), style, Stroke::Dashed)?;
