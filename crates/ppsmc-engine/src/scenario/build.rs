@@ -231,66 +231,7 @@ impl Scenario {
                 "at least one initial condition is needed".into(),
             ));
         }
-        let mut initial = Vec::new();
-        for (i, x) in file.initial.iter().enumerate() {
-            if x.len() != dim {
-                return Err((
-                    format!("initial.{i}"),
-                    format!(
-                        "initial condition {i} has {} values; a {} plant needs {dim}",
-                        x.len(),
-                        if dim == 1 {
-                            "first-order"
-                        } else {
-                            "second-order"
-                        }
-                    ),
-                ));
-            }
-            if x.iter().any(|v| !v.is_finite()) {
-                return Err((
-                    format!("initial.{i}"),
-                    format!("initial condition {i} must be finite"),
-                ));
-            }
-            let e1 = x.first().copied().unwrap_or(0.0);
-            if !file.allow_infeasible_initial && e1.abs() >= ppf.rho0() {
-                return Err((
-                    format!("initial.{i}"),
-                    format!(
-                        "initial condition {i}: |e1(0)| = {} must be < rho0 = {} (inside the envelope); set allow_infeasible_initial = true to keep it as a reported, unsimulated case",
-                        e1.abs(),
-                        ppf.rho0()
-                    ),
-                ));
-            }
-            let x0 = [e1, x.get(1).copied().unwrap_or(0.0)];
-            if let BuiltPlant::Expr(p) = &plant {
-                let (fv, gv) = p.model(0.0, &x0);
-                if !fv.is_finite() {
-                    return Err((
-                        "plant.f".into(),
-                        format!("f is not finite ({fv}) at initial condition {i}, t = 0"),
-                    ));
-                }
-                if !gv.is_finite() {
-                    return Err((
-                        "plant.g".into(),
-                        format!("g is not finite ({gv}) at initial condition {i}, t = 0"),
-                    ));
-                }
-                if !(gv.abs() >= g_min) {
-                    return Err((
-                        "plant.g".into(),
-                        format!(
-                            "|g| = {} at initial condition {i}, t = 0 is below plant.g_min = {g_min}: the input has no effect there",
-                            gv.abs()
-                        ),
-                    ));
-                }
-            }
-            initial.push(x0);
-        }
+        let initial = initial_states(&file, &plant, &ppf, g_min, dim)?;
         let disturbance = signal(&file.disturbance, "disturbance", sim.t_end)?;
         let d_max = disturbance.bound();
         if file.controllers.is_empty() {
@@ -299,73 +240,13 @@ impl Scenario {
                 "at least one controller is needed".into(),
             ));
         }
-        let mut controllers = Vec::new();
-        for (key, spec) in &file.controllers {
-            let prefix = format!("controllers.{key}");
-            let kind = spec.law;
-            if kind.second_order() != (order == Order::Second) {
-                return Err((
-                    format!("{prefix}.law"),
-                    format!(
-                        "law `{}` needs a {} plant",
-                        kind.name(),
-                        if kind.second_order() {
-                            "second-order"
-                        } else {
-                            "first-order"
-                        }
-                    ),
-                ));
-            }
-            if kind.second_order() && spec.c.is_none() {
-                return Err((
-                    format!("{prefix}.c"),
-                    "c is required for second-order laws".into(),
-                ));
-            }
-            if !kind.second_order() && spec.c.is_some() {
-                return Err((
-                    format!("{prefix}.c"),
-                    "c (the surface slope) is not used by first_order_ppf, whose surface is xi itself; remove it".into(),
-                ));
-            }
-            if let K0Spec::Guideline { guideline } = spec.gain.k0
-                && !(guideline.is_finite() && guideline > 0.0)
-            {
-                return Err((
-                    format!("{prefix}.gain.k0.guideline"),
-                    "guideline must be finite and > 0".into(),
-                ));
-            }
-            // Build once with a valid k0 and the first feasible x0 to check the rules.
-            let x0 = initial
-                .iter()
-                .find(|x| x[0].abs() < ppf.rho0())
-                .copied()
-                .unwrap_or([0.0, 0.0]);
-            let probe = ScenarioParts {
-                ppf,
-                d_max,
-                order,
-                g_min,
-            };
-            probe.law(spec, x0).map_err(|e| {
-                let (k, m) = cfg_err(e, &prefix);
-                let k = k
-                    .replace(&format!("{prefix}.k0"), &format!("{prefix}.gain.k0"))
-                    .replace(&format!("{prefix}.k1"), &format!("{prefix}.gain.k1"))
-                    .replace(&format!("{prefix}.gamma"), &format!("{prefix}.gain.gamma"))
-                    .replace(&format!("{prefix}.eps0"), &format!("{prefix}.gain.eps0"))
-                    .replace(&format!("{prefix}.eps"), &format!("{prefix}.gain.eps"))
-                    .replace(&format!("{prefix}.inner"), &format!("{prefix}.gain.inner"));
-                (k, m)
-            })?;
-            controllers.push(ControllerDef {
-                key: key.clone(),
-                label: spec.label.clone().unwrap_or_else(|| key.clone()),
-                spec: spec.clone(),
-            });
-        }
+        let probe = ScenarioParts {
+            ppf,
+            d_max,
+            order,
+            g_min,
+        };
+        let controllers = controller_defs(&file, &initial, &probe)?;
         Ok(Self {
             name: file.name,
             description: file.description,
@@ -517,4 +398,149 @@ impl ScenarioParts {
         lc.g_min = self.g_min;
         Law::new(spec.law, self.ppf, spec.c.unwrap_or(1.0), lc)
     }
+}
+
+/// The initial states of `file`, each checked (length, finite, inside the envelope
+/// unless allowed, f and g finite and |g| >= g_min at t = 0 for expression plants).
+fn initial_states(
+    file: &ScenarioFile,
+    plant: &BuiltPlant,
+    ppf: &ExpPpf<f64>,
+    g_min: f64,
+    dim: usize,
+) -> Result<Vec<State>, (String, String)> {
+    let mut initial = Vec::new();
+    for (i, x) in file.initial.iter().enumerate() {
+        if x.len() != dim {
+            return Err((
+                format!("initial.{i}"),
+                format!(
+                    "initial condition {i} has {} values; a {} plant needs {dim}",
+                    x.len(),
+                    if dim == 1 {
+                        "first-order"
+                    } else {
+                        "second-order"
+                    }
+                ),
+            ));
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err((
+                format!("initial.{i}"),
+                format!("initial condition {i} must be finite"),
+            ));
+        }
+        let e1 = x.first().copied().unwrap_or(0.0);
+        if !file.allow_infeasible_initial && e1.abs() >= ppf.rho0() {
+            return Err((
+                format!("initial.{i}"),
+                format!(
+                    "initial condition {i}: |e1(0)| = {} must be < rho0 = {} (inside the envelope); set allow_infeasible_initial = true to keep it as a reported, unsimulated case",
+                    e1.abs(),
+                    ppf.rho0()
+                ),
+            ));
+        }
+        let x0 = [e1, x.get(1).copied().unwrap_or(0.0)];
+        if let BuiltPlant::Expr(p) = plant {
+            let (fv, gv) = p.model(0.0, &x0);
+            if !fv.is_finite() {
+                return Err((
+                    "plant.f".into(),
+                    format!("f is not finite ({fv}) at initial condition {i}, t = 0"),
+                ));
+            }
+            if !gv.is_finite() {
+                return Err((
+                    "plant.g".into(),
+                    format!("g is not finite ({gv}) at initial condition {i}, t = 0"),
+                ));
+            }
+            if !(gv.abs() >= g_min) {
+                return Err((
+                    "plant.g".into(),
+                    format!(
+                        "|g| = {} at initial condition {i}, t = 0 is below plant.g_min = {g_min}: the input has no effect there",
+                        gv.abs()
+                    ),
+                ));
+            }
+        }
+        initial.push(x0);
+    }
+    Ok(initial)
+}
+
+/// The controllers of `file`, each checked against the plant order and built once
+/// (with the first feasible initial state) to check the gain rules.
+fn controller_defs(
+    file: &ScenarioFile,
+    initial: &[State],
+    probe: &ScenarioParts,
+) -> Result<Vec<ControllerDef>, (String, String)> {
+    let order = probe.order;
+    let ppf = probe.ppf;
+    let mut controllers = Vec::new();
+    for (key, spec) in &file.controllers {
+        let prefix = format!("controllers.{key}");
+        let kind = spec.law;
+        if kind.second_order() != (order == Order::Second) {
+            return Err((
+                format!("{prefix}.law"),
+                format!(
+                    "law `{}` needs a {} plant",
+                    kind.name(),
+                    if kind.second_order() {
+                        "second-order"
+                    } else {
+                        "first-order"
+                    }
+                ),
+            ));
+        }
+        if kind.second_order() && spec.c.is_none() {
+            return Err((
+                format!("{prefix}.c"),
+                "c is required for second-order laws".into(),
+            ));
+        }
+        if !kind.second_order() && spec.c.is_some() {
+            return Err((
+                format!("{prefix}.c"),
+                "c (the surface slope) is not used by first_order_ppf, whose surface is xi itself; remove it".into(),
+            ));
+        }
+        if let K0Spec::Guideline { guideline } = spec.gain.k0
+            && !(guideline.is_finite() && guideline > 0.0)
+        {
+            return Err((
+                format!("{prefix}.gain.k0.guideline"),
+                "guideline must be finite and > 0".into(),
+            ));
+        }
+        // Build once with a valid k0 and the first feasible x0 to check the rules.
+        let x0 = initial
+            .iter()
+            .find(|x| x[0].abs() < ppf.rho0())
+            .copied()
+            .unwrap_or([0.0, 0.0]);
+        probe.law(spec, x0).map_err(|e| {
+            let (k, m) = cfg_err(e, &prefix);
+            let k = k
+                .replace(&format!("{prefix}.k0"), &format!("{prefix}.gain.k0"))
+                .replace(&format!("{prefix}.k1"), &format!("{prefix}.gain.k1"))
+                .replace(&format!("{prefix}.gamma"), &format!("{prefix}.gain.gamma"))
+                .replace(&format!("{prefix}.eps0"), &format!("{prefix}.gain.eps0"))
+                .replace(&format!("{prefix}.eps"), &format!("{prefix}.gain.eps"))
+                .replace(&format!("{prefix}.inner"), &format!("{prefix}.gain.inner"));
+            (k, m)
+        })?;
+        controllers.push(ControllerDef {
+            key: key.clone(),
+            label: spec.label.clone().unwrap_or_else(|| key.clone()),
+            spec: spec.clone(),
+        });
+    }
+    Ok(controllers)
 }

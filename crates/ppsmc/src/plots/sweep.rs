@@ -40,6 +40,9 @@ pub(super) struct SweepLineFig<'s> {
     pub(super) threshold: Option<f64>,
 }
 
+/// A reference line: legend label, its two end points, colour.
+type RefLine = (String, Vec<(f64, f64)>, RGBColor);
+
 /// Runs of consecutive points (x, min, max) where min and max are both finite.
 type BandRun = Vec<(f64, f64, f64)>;
 
@@ -79,7 +82,7 @@ impl SweepLineFig<'_> {
         &self,
         x: (f64, f64),
         y: (f64, f64),
-    ) -> Vec<(String, Vec<(f64, f64)>, RGBColor)> {
+    ) -> Vec<RefLine> {
         let mut out = Vec::new();
         if let Some(r) = self.y_ref {
             out.push((
