@@ -16,7 +16,7 @@ use super::canvas::{
 };
 use super::layout::{Extent, axis_range, extent_of, fit_legend, segments, tick_formatter};
 use super::legend::{Entry, Swatch};
-use super::runs::{draw_all, label_exits, shade_violations};
+use super::runs::{draw_all, shade_violations};
 
 /// Labels of one panel.
 pub(super) struct PanelText<'t> {
@@ -327,8 +327,7 @@ where
     let (mut chart, _) = panel(area, text, t_range, y.padded(0.06), &LegendSpec::none())?;
     shade_violations(&mut chart, series)?;
     draw_envelope(&mut chart, env)?;
-    draw_all(&mut chart, series, &lines)?;
-    label_exits(&mut chart, series, &lines)
+    draw_all(&mut chart, series, &lines, true)
 }
 
 /// Panel "one column vs time" for every series, with a zero line.
@@ -362,7 +361,7 @@ where
         let style = REFERENCE.mix(0.5).stroke_width(1);
         draw_lines(&mut chart, &zero, style, Stroke::Solid)?;
     }
-    draw_all(&mut chart, series, &lines)
+    draw_all(&mut chart, series, &lines, false)
 }
 
 /// Height of the strip below a sweep figure's chart that holds the axis key path.

@@ -75,11 +75,13 @@ where
 }
 
 /// Every run's lines (`lines[k]` of `series[k]`), then a cross at the last point of
-/// each run that stopped before the horizon.
+/// each run that stopped before the horizon, with "exit t = T s" beside it when
+/// `label_exits`.
 pub(super) fn draw_all<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     series: &[Series<'_>],
     lines: &[Vec<Vec<(f64, f64)>>],
+    label_exits: bool,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -87,9 +89,18 @@ where
     for (s, segs) in series.iter().zip(lines) {
         draw_run(chart, s, segs)?;
     }
+    let font = super::canvas::bold(super::canvas::LEGEND_PX);
     for (s, segs) in series.iter().zip(lines) {
-        if let (Some(_), Some(&p)) = (exit_time(s), segs.last().and_then(|l| l.last())) {
-            chart.draw_series(std::iter::once(Cross::new(p, 8, stroke(s).stroke_width(3))))?;
+        let (Some(t), Some(&p)) = (exit_time(s), segs.last().and_then(|l| l.last())) else {
+            continue;
+        };
+        chart.draw_series(std::iter::once(Cross::new(p, 8, stroke(s).stroke_width(3))))?;
+        if label_exits {
+            let text = format!("exit t = {} s", format::short(t));
+            let col = colour(s.group);
+            chart.draw_series(std::iter::once(
+                EmptyElement::at(p) + Text::new(text, (10, -22), font.clone().color(&col)),
+            ))?;
         }
     }
     Ok(())
@@ -103,28 +114,6 @@ pub(super) fn exit_time(s: &Series<'_>) -> Option<f64> {
         | ppsmc_sim::prelude::Stop::NonFinite { t }
         | ppsmc_sim::prelude::Stop::InputGainTooSmall { t, .. } => Some(t),
     }
-}
-
-/// Writes "t = T s" beside the exit cross of every run that stopped early.
-pub(super) fn label_exits<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
-    series: &[Series<'_>],
-    lines: &[Vec<Vec<(f64, f64)>>],
-) -> Result<()>
-where
-    DB::ErrorType: 'static,
-{
-    let style = super::canvas::bold(super::canvas::LEGEND_PX);
-    for (s, segs) in series.iter().zip(lines) {
-        if let (Some(t), Some(&p)) = (exit_time(s), segs.last().and_then(|l| l.last())) {
-            let text = format!("exit t = {} s", format::short(t));
-            let col = colour(s.group);
-            chart.draw_series(std::iter::once(
-                EmptyElement::at(p) + Text::new(text, (10, -22), style.clone().color(&col)),
-            ))?;
-        }
-    }
-    Ok(())
 }
 
 /// The time intervals where |e1| > rho in series `s`, as `(t0, t1)`.

@@ -6,6 +6,8 @@ use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use ppsmc_sim::trace::Trace;
+
 use super::canvas::{Figure, REFERENCE};
 use super::layout::{Extent, extent_of, segments};
 use super::legend::{Entry, Swatch, draw_strip};
@@ -16,6 +18,9 @@ use super::panel::{
 use super::runs::{Dash, draw_all, entries, shade_violations, start_markers};
 use super::{Meta, Series};
 use crate::format;
+
+/// A trace column drawn against time.
+type Column = fn(&Trace) -> &[f64];
 
 /// Legend text of the limit line of the normalised-error panel.
 const LIMIT_LABEL: &str = "|e1| = rho (normalised-error panel)";
@@ -94,33 +99,20 @@ impl Figure for SecondOrder<'_, '_> {
             y_desc: "|e1|/rho [-]",
         };
         normalised_panel(&panels[1], series, t_range, &norm_text)?;
-        let text = |caption, y_desc| PanelText {
-            caption,
-            x_desc: t,
-            y_desc,
-        };
-        time_panel(
-            &panels[2],
-            &text("(c) e2(t) = e1'(t)", l.e2()),
-            series,
-            t_range,
-            |tr| &tr.e2,
-        )?;
         phase_panel(&panels[3], series, e1, l.e2())?;
-        time_panel(
-            &panels[4],
-            &text("(e) Control input u(t)", l.u()),
-            series,
-            t_range,
-            |tr| &tr.u,
-        )?;
-        time_panel(
-            &panels[5],
-            &text("(f) Sliding variable s(t)", "s"),
-            series,
-            t_range,
-            |tr| &tr.s,
-        )?;
+        let columns: [(usize, &str, &str, Column); 3] = [
+            (2, "(c) e2(t) = e1'(t)", l.e2(), |tr| &tr.e2),
+            (4, "(e) Control input u(t)", l.u(), |tr| &tr.u),
+            (5, "(f) Sliding variable s(t)", "s", |tr| &tr.s),
+        ];
+        for (k, caption, y_desc, column) in columns {
+            let text = PanelText {
+                caption,
+                x_desc: t,
+                y_desc,
+            };
+            time_panel(&panels[k], &text, series, t_range, column)?;
+        }
         draw_strip(&strip, &self.legend)
     }
 }
@@ -170,7 +162,7 @@ where
     )))?;
     shade_violations(&mut chart, series)?;
     draw_lines(&mut chart, &limit, BLACK.stroke_width(2), Stroke::Dashed)?;
-    draw_all(&mut chart, series, &norm)
+    draw_all(&mut chart, series, &norm, false)
 }
 
 /// The envelope ±rho at the end of the longest run: the values that lie inside the x
@@ -253,6 +245,6 @@ where
             draw_lines(&mut chart, &seg, style, Stroke::Dashed)?;
         }
     }
-    draw_all(&mut chart, series, &phase)?;
+    draw_all(&mut chart, series, &phase, false)?;
     start_markers(&mut chart, &phase)
 }

@@ -78,11 +78,7 @@ impl SweepLineFig<'_> {
 impl SweepLineFig<'_> {
     /// The reference lines (label, line, colour): y = y_ref across the plot and the
     /// theory's threshold x = c* from bottom to top.
-    fn reference_lines(
-        &self,
-        x: (f64, f64),
-        y: (f64, f64),
-    ) -> Vec<RefLine> {
+    fn reference_lines(&self, x: (f64, f64), y: (f64, f64)) -> Vec<RefLine> {
         let mut out = Vec::new();
         if let Some(r) = self.y_ref {
             out.push((
