@@ -438,3 +438,42 @@ pub fn load_with_file(name_or_path: &str) -> Result<(ScenarioFile, Scenario), Sc
 pub fn json_schema() -> serde_json::Value {
     schemars::schema_for!(ScenarioFile).to_value()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> &'static str {
+        BUILTIN
+            .iter()
+            .find(|(n, _)| *n == "paper-second-order")
+            .map(|(_, t)| *t)
+            .unwrap_or_default()
+    }
+
+    #[test]
+    fn labels_are_optional_carried_and_checked() {
+        let plain = Scenario::from_text(paper(), "paper").unwrap();
+        assert!(plain.labels.is_empty());
+        assert_eq!(
+            (
+                plain.labels.e1_or("e1"),
+                plain.labels.u(),
+                plain.labels.time()
+            ),
+            ("e1", "u", "t [s]")
+        );
+        let text = format!(
+            "labels = {{ e1 = \"theta [rad]\", u = \"torque [N m]\" }}\n{}",
+            paper()
+        );
+        let s = Scenario::from_text(&text, "labelled").unwrap();
+        assert_eq!(s.labels.e1_or("e1"), "theta [rad]");
+        assert_eq!((s.labels.e2(), s.labels.u()), ("e2", "torque [N m]"));
+        let bad = format!("labels = {{ x = \"theta\" }}\n{}", paper());
+        assert!(Scenario::from_text(&bad, "bad").is_err());
+        // An empty table is not written back, so files without labels keep their text.
+        let file = ScenarioFile::parse(paper(), "paper").unwrap();
+        assert!(!toml::to_string(&file).unwrap().contains("labels"));
+    }
+}

@@ -2,6 +2,7 @@
 
 use super::canvas::with_ext;
 use super::*;
+use ppsmc_engine::sweep::{HeatmapFigure, HistogramFigure, LineFigure};
 
 fn trace(n: usize) -> Trace {
     let mut tr = Trace::default();
@@ -255,4 +256,113 @@ fn extreme_values_render_and_finish() {
         svg.contains("e307") || svg.contains("e300"),
         "scientific ticks"
     );
+}
+
+#[test]
+fn violation_intervals_and_dash_patterns() {
+    let mut tr = Trace::default();
+    for (k, e) in [0.5, 1.2, 1.5, 0.5, 0.2, 2.0, 3.0].iter().enumerate() {
+        tr.t.push(k as f64);
+        tr.e1.push(*e);
+        tr.rho.push(1.0);
+    }
+    let s = Series::new("v", &tr, 0);
+    assert_eq!(runs::violations(&s), vec![(1.0, 3.0), (5.0, 6.0)]);
+    assert_eq!(runs::Dash::of(0), runs::Dash::Solid);
+    assert_ne!(runs::Dash::of(1), runs::Dash::of(2));
+    assert_eq!(runs::Dash::of(5), runs::Dash::of(1));
+    let stopped = Series::new("v", &tr, 1).stopped(Stop::NonFinite { t: 2.5 });
+    assert_eq!(runs::exit_time(&stopped), Some(2.5));
+    assert_eq!(runs::exit_time(&s), None);
+}
+
+#[test]
+fn legend_lists_controllers_once_and_initial_conditions_when_several() {
+    let tr = trace(50);
+    let series = [
+        Series::new("A", &tr, 0).initial(0, "e(0) = [1, 0]"),
+        Series::new("B", &tr, 1).initial(0, "e(0) = [1, 0]"),
+        Series::new("A", &tr, 0).initial(1, "e(0) = [0.5, 0]"),
+        Series::new("B", &tr, 1)
+            .initial(1, "e(0) = [0.5, 0]")
+            .stopped(Stop::NonFinite { t: 0.2 }),
+    ];
+    let labels: Vec<String> = runs::entries(&series)
+        .into_iter()
+        .map(|e| e.label)
+        .collect();
+    assert_eq!(labels.iter().filter(|l| *l == "A").count(), 1);
+    assert!(labels.iter().any(|l| l == "e(0) = [0.5, 0]"));
+    assert!(labels.iter().any(|l| l.contains("stopped")));
+    let one = runs::entries(&series[..2]);
+    assert!(!one.iter().any(|e| e.label.starts_with("e(0)")));
+}
+
+#[test]
+fn sweep_figures_with_references_and_the_histogram_are_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let line = LineFigure {
+        x_label: "controllers.ppf.c".into(),
+        y_label: "J_peak".into(),
+        xs: vec![0.5, 1.0, 2.0],
+        median: vec![1.5, 1.1, 0.8],
+        min: vec![1.4, 1.0, 0.7],
+        max: vec![1.6, 1.2, 0.9],
+        x_words: Some("surface slope c".into()),
+        y_ref: Some(1.0),
+        threshold: Some(1.4),
+    };
+    line_figure(&dir.path().join("l"), "line", &line).unwrap();
+    let heat = HeatmapFigure {
+        x_label: "controllers.ppf.c".into(),
+        y_label: "ppf.lambda".into(),
+        z_label: "max J_peak".into(),
+        xs: vec![1.0, 2.0],
+        ys: vec![0.5, 1.0, 1.5],
+        values: vec![vec![0.5, 1.2, f64::NAN], vec![0.8, 0.9, 1.5]],
+        x_words: Some("surface slope c".into()),
+        y_words: Some("PPF decay rate lambda".into()),
+        contour: Some(1.0),
+    };
+    heatmap_figure(&dir.path().join("h"), "heat", &heat).unwrap();
+    let hist = HistogramFigure {
+        x_label: "J_peak".into(),
+        values: (0..500).map(|k| f64::from(k) / 480.0).collect(),
+        worst: Some((500.0 / 480.0, 499)),
+        reference: Some(1.0),
+    };
+    histogram_figure(&dir.path().join("m"), "mc", &hist).unwrap();
+    for name in ["l", "h", "m"] {
+        let svg = std::fs::read_to_string(with_ext(&dir.path().join(name), "svg")).unwrap();
+        assert!(svg.len() > 1000, "{name}");
+        if name != "m" {
+            assert!(svg.contains("controllers.ppf.c"), "{name}: key path shown");
+            assert!(svg.contains("surface slope c"), "{name}: words shown");
+        }
+    }
+    let empty = HistogramFigure {
+        values: vec![f64::NAN],
+        ..hist
+    };
+    assert!(histogram_figure(&dir.path().join("e"), "e", &empty).is_err());
+}
+
+#[test]
+fn png_text_keeps_the_left_side_bearing() {
+    use plotters::prelude::*;
+    canvas::ensure_fonts().unwrap();
+    // 'l' has a left side bearing of about 2.8 px at 30 px in DejaVu Sans; plotters' own
+    // drawing puts its ink at the text position.
+    let (w, h) = (60u32, 50u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = glyphs::Glyphs(BitMapBackend::with_buffer(&mut buf, (w, h))).into_drawing_area();
+        let style = canvas::font(30.0).into_text_style(&root);
+        root.draw(&Text::new("l", (10, 5), style)).unwrap();
+        root.present().unwrap();
+    }
+    let first_ink = (0..w)
+        .find(|&x| (0..h).any(|y| buf[((y * w + x) * 3) as usize] < 128))
+        .unwrap();
+    assert!((12..=14).contains(&first_ink), "ink starts at {first_ink}");
 }
