@@ -32,7 +32,7 @@ pub(super) struct FirstOrder<'s, 't> {
 /// The legend of Fig. 1.
 pub(super) fn legend(series: &[Series<'_>]) -> Vec<Entry> {
     let mut out = vec![envelope_entry()];
-    out.extend(entries(series));
+    out.extend(entries(series, "x"));
     out.push(Entry::new(
         Swatch::Line(BLACK.stroke_width(2), Dash::Dashed(9, 6)),
         "|x| = rho (normalised-error panel)",

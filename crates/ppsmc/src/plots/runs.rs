@@ -179,13 +179,13 @@ where
     Ok(())
 }
 
-/// The legend text of the violation marks.
-fn violation_label(series: &[Series<'_>]) -> &'static str {
+/// The legend text of the violation marks, `var` naming the first state (`e1`, `x`).
+fn violation_label(series: &[Series<'_>], var: &str) -> String {
     let n = series.iter().filter(|s| !violations(s).is_empty()).count();
     if n > MAX_SHADED {
-        "|e1| > rho: bars along the top of (a) and (b), one row per run, in its colour"
+        format!("|{var}| > rho: bars along the top of (a) and (b), one row per run, in its colour")
     } else {
-        "|e1| > rho (shaded in the run's colour)"
+        format!("|{var}| > rho (shaded in the run's colour)")
     }
 }
 
@@ -216,8 +216,9 @@ where
 
 /// The figure legend's entries for the runs: one per controller (its colour), one per
 /// initial condition when there are several (its dash pattern, in grey), and the
-/// violation shading and exit cross when any run has them.
-pub(super) fn entries(series: &[Series<'_>]) -> Vec<Entry> {
+/// violation shading and exit cross when any run has them (`var` names the first
+/// state: `e1`, or `x` of a first-order plant).
+pub(super) fn entries(series: &[Series<'_>], var: &str) -> Vec<Entry> {
     let mut out = Vec::new();
     let mut groups: Vec<usize> = Vec::new();
     for s in series {
@@ -249,7 +250,7 @@ pub(super) fn entries(series: &[Series<'_>]) -> Vec<Entry> {
     }
     if let Some(v) = series.iter().find(|s| !violations(s).is_empty()) {
         let fill = colour(v.group).mix(0.2).filled();
-        out.push(Entry::new(Swatch::Box(fill), violation_label(series)));
+        out.push(Entry::new(Swatch::Box(fill), violation_label(series, var)));
     }
     if series.iter().any(|s| exit_time(s).is_some()) {
         out.push(Entry::new(

@@ -51,7 +51,7 @@ pub(super) fn t_axis(series: &[Series<'_>], t_end: Option<f64>) -> (f64, f64) {
 /// The legend of Fig. 2.
 pub(super) fn legend(series: &[Series<'_>]) -> Vec<Entry> {
     let mut out = vec![envelope_entry()];
-    out.extend(entries(series));
+    out.extend(entries(series, "e1"));
     out.push(Entry::new(
         Swatch::Line(BLACK.stroke_width(2), Dash::Dashed(9, 6)),
         LIMIT_LABEL,

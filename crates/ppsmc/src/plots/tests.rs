@@ -287,14 +287,14 @@ fn legend_lists_controllers_once_and_initial_conditions_when_several() {
             .initial(1, "e(0) = [0.5, 0]")
             .stopped(Stop::NonFinite { t: 0.2 }),
     ];
-    let labels: Vec<String> = runs::entries(&series)
+    let labels: Vec<String> = runs::entries(&series, "e1")
         .into_iter()
         .map(|e| e.label)
         .collect();
     assert_eq!(labels.iter().filter(|l| *l == "A").count(), 1);
     assert!(labels.iter().any(|l| l == "e(0) = [0.5, 0]"));
     assert!(labels.iter().any(|l| l.contains("stopped")));
-    let one = runs::entries(&series[..2]);
+    let one = runs::entries(&series[..2], "e1");
     assert!(!one.iter().any(|e| e.label.starts_with("e(0)")));
 }
 
