@@ -55,6 +55,8 @@ pub struct Scenario {
     pub initial_written: Vec<Vec<f64>>,
     /// |g| below which a run stops (`plant.g_min`).
     pub g_min: f64,
+    /// Names and units of the variables for figures (`[labels]`).
+    pub labels: super::Labels,
     /// The plant.
     pub plant: BuiltPlant,
     /// Initial states.
@@ -242,6 +244,7 @@ impl Scenario {
             description: file.description,
             initial_written: file.initial,
             g_min,
+            labels: file.labels,
             plant,
             initial,
             disturbance,

@@ -441,6 +441,7 @@ fn tuned_file(
                 .unwrap_or("no actuator limit".into())
         ),
         allow_infeasible_initial: false,
+        labels: src.labels.clone(),
         plant: src.plant.clone(),
         initial: scn
             .initial
