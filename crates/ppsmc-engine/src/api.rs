@@ -133,11 +133,7 @@ fn typed_column(name: &str, col: Vec<String>) -> Column {
             return Column::UInt(v);
         }
     }
-    Column::Float(
-        col.iter()
-            .map(|c| c.parse().unwrap_or(f64::NAN))
-            .collect(),
-    )
+    Column::Float(col.iter().map(|c| c.parse().unwrap_or(f64::NAN)).collect())
 }
 
 /// A law from plain parameters, for the user's own simulation loops.
@@ -264,30 +260,29 @@ mod tests {
         let Err(e) = scenario_for_run(&long, "x.toml") else {
             panic!("a trace longer than the limit was accepted");
         };
-        assert!(e.to_string().starts_with("x.toml: key `sim.dt`: t_end / dt"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("x.toml: key `sim.dt`: t_end / dt"),
+            "{e}"
+        );
     }
 
     #[test]
     fn step_many_is_a_loop_of_steps() {
+        use ppsmc_core::paper;
         let spec = LawSpec {
             kind: LawKind::PpfBarrier,
-            ppf: ExpPpfConfig {
-                rho0: 2.5,
-                rho_inf: 0.35,
-                lambda: 1.4,
-            },
-            c: 0.8,
-            gain: HybridGainConfig {
-                k0: 0.8,
-                k1: 1.6,
-                gamma: 0.7,
-                eps0: 0.3,
-                eps: 0.01,
-                inner: InnerLaw::Gaussian { lambda: 0.9 },
-            },
+            ppf: paper::ppf().unwrap().config(),
+            c: paper::C,
+            gain: paper::gain(),
             sign: SignFn::Smooth { delta: 0.01 },
-            u_max: Some(6.0),
+            u_max: Some(paper::U_MAX),
         };
+        // The same law as the core's paper law.
+        assert_eq!(
+            spec.build().unwrap(),
+            paper::law(LawKind::PpfBarrier).unwrap()
+        );
         let law = spec.build().unwrap();
         let ms: Vec<Measurement<f64>> = (0..50)
             .map(|k| Measurement::second_order(k as f64 * 0.01, 2.0 - 0.03 * k as f64, -0.3))

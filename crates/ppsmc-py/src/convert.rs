@@ -41,18 +41,28 @@ pub fn to_python<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Boun
 }
 
 /// A JSON-shaped Python value (`json.dumps`) deserialized as `T`; errors name `what`.
-pub fn from_python<T: serde::de::DeserializeOwned>(value: &Bound<'_, PyAny>, what: &str) -> PyResult<T> {
+pub fn from_python<T: serde::de::DeserializeOwned>(
+    value: &Bound<'_, PyAny>,
+    what: &str,
+) -> PyResult<T> {
     let text: String = value
         .py()
         .import("json")?
         .call_method1("dumps", (value,))?
         .extract()?;
-    serde_json::from_str(&text).map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("{what}: {e}")))
+    serde_json::from_str(&text)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("{what}: {e}")))
 }
 
 /// A Python dict as a TOML table (keys kept in order); `path` names the place in errors.
 pub fn toml_value(v: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
-    let here = |p: &str| if p.is_empty() { "the scenario".to_string() } else { format!("`{p}`") };
+    let here = |p: &str| {
+        if p.is_empty() {
+            "the scenario".to_string()
+        } else {
+            format!("`{p}`")
+        }
+    };
     if v.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(v.extract()?));
     }
@@ -68,10 +78,14 @@ pub fn toml_value(v: &Bound<'_, PyAny>, path: &str) -> PyResult<toml::Value> {
     if let Ok(d) = v.cast::<PyDict>() {
         let mut t = toml::Table::new();
         for (k, item) in d.iter() {
-            let k: String = k
-                .extract()
-                .map_err(|_| PyTypeError::new_err(format!("{}: keys must be strings", here(path))))?;
-            let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+            let k: String = k.extract().map_err(|_| {
+                PyTypeError::new_err(format!("{}: keys must be strings", here(path)))
+            })?;
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
             if item.is_none() {
                 // TOML has no null: a key set to None is left out (its default applies).
                 continue;

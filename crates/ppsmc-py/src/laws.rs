@@ -83,9 +83,9 @@ fn step_error(e: ppsmc_core::StepError, index: Option<usize>) -> PyErr {
 
 impl LawObj {
     fn new(kind: LawKind, a: Args<'_>) -> PyResult<Self> {
-        let lambda = a
-            .lambda
-            .ok_or_else(|| PyValueError::new_err("give the envelope's rate as lambda_= (or lam=)"))?;
+        let lambda = a.lambda.ok_or_else(|| {
+            PyValueError::new_err("give the envelope's rate as lambda_= (or lam=)")
+        })?;
         let c = match (a.c, kind.second_order()) {
             (Some(c), _) => c,
             (None, false) => 1.0,
@@ -177,7 +177,10 @@ impl LawObj {
                 PyValueError::new_err("step_many takes 1-d arrays (or scalars) of numbers")
             })?);
         }
-        let s: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect::<Result<_, _>>()
+        let s: Vec<&[f64]> = cols
+            .iter()
+            .map(|c| c.as_slice())
+            .collect::<Result<_, _>>()
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let n = s[0].len();
         let ms = (0..n).map(|k| Measurement {
@@ -203,10 +206,22 @@ impl LawObj {
 
     fn repr(&self, class: &str) -> String {
         let s = &self.spec;
+        let json = |v: serde_json::Result<String>| v.unwrap_or_default();
+        let u_max = s.u_max.map_or("None".to_string(), |u| u.to_string());
         format!(
-            "{class}(rho0={}, rho_inf={}, lambda_={}, c={}, k0={}, k1={}, gamma={}, eps0={}, eps={}, inner={:?}, sign={:?}, u_max={:?}; steps={})",
-            s.ppf.rho0, s.ppf.rho_inf, s.ppf.lambda, s.c, s.gain.k0, s.gain.k1, s.gain.gamma,
-            s.gain.eps0, s.gain.eps, s.gain.inner, s.sign, s.u_max, self.state.steps
+            "{class}(rho0={}, rho_inf={}, lambda_={}, c={}, k0={}, k1={}, gamma={}, eps0={}, eps={}, inner={}, sign={}, u_max={u_max}; steps={})",
+            s.ppf.rho0,
+            s.ppf.rho_inf,
+            s.ppf.lambda,
+            s.c,
+            s.gain.k0,
+            s.gain.k1,
+            s.gain.gamma,
+            s.gain.eps0,
+            s.gain.eps,
+            json(serde_json::to_string(&s.gain.inner)),
+            json(serde_json::to_string(&s.sign)),
+            self.state.steps
         )
     }
 }

@@ -136,9 +136,9 @@ impl RunResult {
     /// The trace of entry `name` as a pandas DataFrame (needs pandas).
     fn to_pandas<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
         let tr = trace_dict(py, self.find(name)?)?;
-        let pd = py.import("pandas").map_err(|_| {
-            PyImportError::new_err("to_pandas needs pandas: pip install pandas")
-        })?;
+        let pd = py
+            .import("pandas")
+            .map_err(|_| PyImportError::new_err("to_pandas needs pandas: pip install pandas"))?;
         pd.call_method1("DataFrame", (tr,))
     }
 
