@@ -9,6 +9,7 @@ use crate::scenario::{Scenario, ScenarioError};
 use crate::sweep::{Manifest, Progress, Summary, Sweep, SweepOptions, run_sweep};
 use indexmap::IndexMap;
 use ppsmc_core::prelude::*;
+use ppsmc_sim::prelude::Trace;
 use std::path::Path;
 
 /// Parses and validates scenario `text` (errors name `source`) with the checks of
@@ -62,12 +63,16 @@ pub struct SweepTable {
     pub seconds: f64,
     /// Worker threads used.
     pub threads: usize,
+    /// `(run index, trace)` of the runs listed in the sweep file's `traces` (those
+    /// simulated: a run outside the envelope at t = 0 has none).
+    pub traces: Vec<(u64, Trace)>,
 }
 
 /// Loads and runs the sweep file `path` on `threads` worker threads (default: one per
 /// core; a pool of its own) and returns its tables. The files of [`run_sweep`] go to a
 /// temporary folder that is removed afterwards, so the columns are `runs.csv` as the
-/// command writes it (the same for any thread count), read back.
+/// command writes it (the same for any thread count), read back. The traces the sweep
+/// file asks for are simulated again into memory.
 pub fn sweep_table(
     path: &Path,
     threads: Option<usize>,
@@ -84,12 +89,22 @@ pub fn sweep_table(
     let csv_path = tmp.path().join("runs.csv");
     let text = std::fs::read_to_string(&csv_path).map_err(|e| Error::io(&csv_path, e))?;
     let columns = columns_of(&text).map_err(|e| Error::Failed(format!("reading runs.csv: {e}")))?;
+    let mut traces = Vec::new();
+    for &i in &report.manifest.traces {
+        if !report.untraced.contains(&i) {
+            // The same run again (a run is a pure function of its index).
+            let mut tr = Trace::default();
+            sweep.run_one(i, Some(&mut tr))?;
+            traces.push((i, tr));
+        }
+    }
     Ok(SweepTable {
         columns,
         summary: report.summary,
         manifest: report.manifest,
         seconds: report.seconds,
         threads: report.threads,
+        traces,
     })
 }
 

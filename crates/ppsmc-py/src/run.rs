@@ -229,8 +229,8 @@ impl Progress for Bar {
 }
 
 /// Runs the sweep file `path` in memory without the GIL and returns
-/// `{"runs": {column: array}, "summary": dict, "sweep": dict, "threads": n,
-/// "seconds": s}`.
+/// `{"runs": {column: array}, "summary": dict, "sweep": dict, "traces": {index:
+/// trace dict}, "threads": n, "seconds": s}`.
 #[pyfunction]
 #[pyo3(signature = (path, threads = None, progress = true))]
 fn sweep<'py>(
@@ -259,6 +259,11 @@ fn sweep<'py>(
     }
     let d = PyDict::new(py);
     d.set_item("runs", runs)?;
+    let traces = PyDict::new(py);
+    for (i, tr) in &table.traces {
+        traces.set_item(i, trace_dict(py, tr)?)?;
+    }
+    d.set_item("traces", traces)?;
     d.set_item("summary", to_python(py, &table.summary)?)?;
     d.set_item("sweep", to_python(py, &table.manifest)?)?;
     d.set_item("threads", table.threads)?;

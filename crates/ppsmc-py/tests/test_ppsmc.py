@@ -187,6 +187,26 @@ def test_sweep_on_two_threads_is_identical(capfd):
               f"2 threads {t2 - t1:.3f} s, ratio {(t1 - t0) / (t2 - t1):.2f}")
 
 
+def test_sweep_traces_equal_the_cli(tmp_path):
+    base = ROOT / "scenarios" / "paper-second-order.toml"
+    p = tmp_path / "small.toml"
+    p.write_text(
+        f'base = "{base}"\ncontroller = "ppf"\ntraces = [1, 3]\n'
+        '[grid]\n"controllers.ppf.c" = [0.5, 1.0]\n'
+        '[monte_carlo]\nruns = 2\nseed = 5\n'
+        'disturbance = { kind = "sine", amplitude = [0.0, 0.25], omega = 10.0 }\n'
+    )
+    s = ppsmc.sweep(str(p), progress=False)
+    assert sorted(s["traces"]) == [1, 3]
+    out = tmp_path / "out"
+    subprocess.run([cli(), "sweep", str(p), "--out", str(out), "--quiet"], check=True, capture_output=True)
+    assert s["summary"] == json.loads((out / "summary.json").read_text())
+    for i, tr in s["traces"].items():
+        want = read_trace_csv(out / f"trace_{i}.csv")
+        for k in TRACE_COLUMNS:
+            assert np.array_equal(tr[k].astype(np.float64), want[k], equal_nan=True), (i, k)
+
+
 def test_sweep_errors(tmp_path):
     p = tmp_path / "s.toml"
     p.write_text('base = "paper-second-order"\ncontroller = "nope"\n')

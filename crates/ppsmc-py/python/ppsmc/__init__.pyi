@@ -79,7 +79,9 @@ def sweep(
     progress: bool = True,
 ) -> Dict[str, Any]:
     """Runs a sweep file in memory (without the GIL, on a pool of ``threads``
-    workers, default one per core) and returns ``{"runs": {column: array},
-    "summary": dict, "sweep": dict, "threads": int, "seconds": float}``: runs.csv's
-    columns (integers as uint64 when no cell is empty, absent numbers NaN, ``stop``
-    as str), summary.json and sweep.json. Identical for any thread count."""
+    workers, default one per core; progress on stderr) and returns ``{"runs":
+    {column: array}, "summary": dict, "sweep": dict, "traces": {index: trace},
+    "threads": int, "seconds": float}``: runs.csv's columns (integers as uint64 when
+    no cell is empty, absent numbers NaN, ``stop`` as str), summary.json, sweep.json
+    and the traces the file lists (as ``Result.trace``). Identical for any thread
+    count."""
