@@ -7,6 +7,7 @@
 //! `ppsmc-engine` -> `ppsmc-sim` -> `ppsmc-core`. See `docs/architecture.md`.
 
 pub mod analysis;
+pub mod api;
 pub mod error;
 pub mod montecarlo;
 pub mod output;
