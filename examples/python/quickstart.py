@@ -1,6 +1,7 @@
 """ppsmc from Python: the paper's scenario (Fig. 2 / Table I), its metrics, a figure of
 e1 inside the envelope +-rho and of u(t), and scenario.run() timed against a plain
-Python loop of the same laws.
+Python loop of the same laws (written in Python), and against a Python loop that steps
+ppsmc's compiled laws.
 
     pip install ./crates/ppsmc-py      # the module (a wheel built with maturin)
     pip install matplotlib             # optional: the figure (skipped without it)
@@ -18,6 +19,45 @@ GAIN = dict(k0=0.8, k1=1.6, gamma=0.7, eps0=0.3, eps=0.01, inner={"kind": "gauss
 COMMON = dict(rho0=2.5, rho_inf=0.35, lambda_=1.4, c=0.8, sign={"kind": "smooth", "delta": 0.01},
               u_max=6.097, **GAIN)
 WN, ZETA, DT, T_END = 2.0, 0.15, 0.001, 10.0
+
+
+def law_py(as_written, t, e1, e2):
+    """The paper's laws in plain Python (the same operations as ppsmc-core)."""
+    c, k0, k1, gamma, eps0, eps, delta, u_max = 0.8, 0.8, 1.6, 0.7, 0.3, 0.01, 0.01, 6.097
+    f = -2.0 * ZETA * WN * e2 - WN * WN * e1
+    if as_written:
+        w = (2.5 - 0.35) * math.exp(-1.4 * t)
+        rho, rho_dot = w + 0.35, -1.4 * w
+        psi = e1 / rho
+        s = e2 + c * psi
+    else:
+        s = e2 + c * e1
+    r = abs(s)
+    if r > eps:
+        rg = r**gamma
+        g = k0 + k1 * rg / (eps0**gamma + rg)
+    else:
+        g = 0.9 * math.sqrt(math.pi / 2.0) * math.exp(-r * r / 2.0)
+    sgn = s / (abs(s) + delta)
+    if as_written:
+        u = -f - (c / rho) * (e2 - rho_dot * psi) - g * sgn
+    else:
+        u = -f - c * e2 - g * sgn
+    return max(-u_max, min(u_max, u))
+
+
+def plain_python_loop(as_written):
+    """Forward Euler with the law written in Python."""
+    e1, e2 = 2.0, -0.3
+    us = []
+    for k in range(round(T_END / DT) + 1):
+        t = k * DT
+        u = law_py(as_written, t, e1, e2)
+        us.append(u)
+        f = -2.0 * ZETA * WN * e2 - WN * WN * e1
+        d = 0.25 * math.sin(10.0 * t)
+        e1, e2 = e1 + DT * e2, e2 + DT * (f + u + d)
+    return us
 
 
 def python_loop(law):
@@ -63,9 +103,15 @@ def main():
             law.reset()
             python_loop(law)
 
-    t_python = best_of(3, loops)
-    print(f"scenario.run(): {t_engine * 1e3:.1f} ms; the same two laws in a Python loop: "
-          f"{t_python * 1e3:.1f} ms; ratio {t_python / t_engine:.1f}x")
+    t_stepped = best_of(3, loops)
+    t_plain = best_of(3, lambda: (plain_python_loop(False), plain_python_loop(True)))
+    diff = max(abs(a - b) for a, b in zip(plain_python_loop(True), res.trace("ppf")["u"]))
+    print(f"the plain-Python law reproduces ppsmc's u(t): max |difference| = {diff:.1e}")
+    print(f"scenario.run() (both laws, traces and metrics): {t_engine * 1e3:.1f} ms")
+    print(f"  the same two laws in plain Python: {t_plain * 1e3:.1f} ms "
+          f"({t_plain / t_engine:.0f}x slower)")
+    print(f"  a Python loop stepping ppsmc.laws: {t_stepped * 1e3:.1f} ms "
+          f"({t_stepped / t_engine:.1f}x slower)")
 
     try:
         import matplotlib
