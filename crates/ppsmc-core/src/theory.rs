@@ -3,7 +3,7 @@
 //! `eq:residual_general`).
 //!
 //! These return what the paper's formulas give; whether the formula's premises hold is
-//! for the caller to check (see the `check` command), and PAPER-NOTES item 5 lists
+//! for the caller to check (see the `check` command), and docs/paper-notes.md#claim-4 lists
 //! where the formulas themselves are doubtful.
 
 use crate::Real;
@@ -41,7 +41,7 @@ pub fn t_b<T: Real>(w0: T, k1: T, gamma: T, eps0: T, eps: T) -> Option<T> {
 }
 
 /// T_in <= 1 / (a (1 - gamma)) + 1 / (b (alpha - 1)) (`eq:Tin-mixedpower`), the paper's
-/// fixed-time estimate. It ignores the disturbance (PAPER-NOTES item 5). `None` when a
+/// fixed-time estimate. It ignores the disturbance (docs/paper-notes.md#claim-4). `None` when a
 /// or b is 0 (the formula is infinite).
 pub fn t_in_mixed<T: Real>(a: T, b: T, gamma: T, alpha: T) -> Option<T> {
     if !(a > T::zero() && b > T::zero()) {
@@ -51,7 +51,7 @@ pub fn t_in_mixed<T: Real>(a: T, b: T, gamma: T, alpha: T) -> Option<T> {
 }
 
 /// T_in^gauss <= eps0 / (Lambda sqrt(pi/2) - dbar) (Gaussian corollary), as printed: it
-/// uses eps0 where the tube width eps belongs (PAPER-NOTES item 5); pass `eps` instead
+/// uses eps0 where the tube width eps belongs (docs/paper-notes.md#claim-4); pass `eps` instead
 /// of `eps0` for the corrected reading. `None` when Lambda sqrt(pi/2) <= dbar.
 pub fn t_in_gauss<T: Real>(width: T, gauss_lambda: T, dbar: T) -> Option<T> {
     let margin = gauss_lambda * (T::PI() / T::lit(2.0)).sqrt() - dbar;

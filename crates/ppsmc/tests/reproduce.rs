@@ -74,7 +74,7 @@ fn reproduce_writes_every_file_and_reports_the_papers_failures() {
     // The non-PPF baseline's peak command is the paper's matched peak, 6.097.
     let pu = aw["non_ppf"]["peak_u"].as_f64().unwrap();
     assert!((pu - 6.097).abs() < 5e-4, "non-PPF peak |u| = {pu}");
-    // The as-written PPF law leaves the envelope (PAPER-NOTES item 3).
+    // The as-written PPF law leaves the envelope (docs/paper-notes.md#claim-6).
     let iv = aw["ppf"]["violation_intervals"].as_array().unwrap();
     assert!(!iv.is_empty(), "as-written PPF run shows no violation");
     assert!(aw["ppf"]["J_viol"].as_f64().unwrap() > 0.01);
@@ -89,7 +89,12 @@ fn reproduce_writes_every_file_and_reports_the_papers_failures() {
     assert!(c["ppf"]["peak_u"].as_f64().unwrap() <= 6.097 + 1e-12);
 
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert_eq!(report.matches("**Confirmed**").count(), 5, "{report}");
+    assert_eq!(
+        report.matches("**The paper's claim fails**").count(),
+        5,
+        "{report}"
+    );
+    assert!(!report.contains("PAPER-NOTES"), "{report}");
     assert!(report.contains("x0 = 4 not simulated"));
     assert!(report.contains("x0 = 4.5 not simulated"));
     let csv = std::fs::read_to_string(out.join("traces/table1_non_ppf.csv")).unwrap();

@@ -200,7 +200,14 @@ impl BoundMaker<'_> {
         } else {
             Vec::new()
         };
-        self.make(id, "derived in check.rs", b, sim, exceeded, not_met)
+        self.make(
+            id,
+            "derived in the ppsmc_engine::analysis docs",
+            b,
+            sim,
+            exceeded,
+            not_met,
+        )
     }
 }
 

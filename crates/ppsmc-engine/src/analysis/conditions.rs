@@ -256,12 +256,12 @@ fn tube_conditions(scn: &Scenario, d: &Design, dbar_in: f64) -> Vec<Condition> {
         InnerLaw::MixedPower { a, b, alpha } => (
             theory::t_in_mixed(a, b, cfg.gamma, alpha),
             "T_in = 1/(a(1-gamma)) + 1/(b(alpha-1))",
-            "eq:Tin-mixedpower, PAPER-NOTES item 5",
+            "eq:Tin-mixedpower, docs/paper-notes.md#claim-4",
         ),
         InnerLaw::Gaussian { lambda } => (
             theory::t_in_gauss(eps, lambda, dbar_in),
             "T_in = eps/(Lambda sqrt(pi/2) - dbar)",
-            "Gaussian corollary with eps, PAPER-NOTES item 5",
+            "Gaussian corollary with eps, docs/paper-notes.md#claim-4",
         ),
     };
     let horizon = Condition::new(
@@ -279,7 +279,7 @@ fn tube_conditions(scn: &Scenario, d: &Design, dbar_in: f64) -> Vec<Condition> {
 fn surface_invariance(scn: &Scenario, d: &Design) -> Condition {
     Condition::new(
         Id::SurfaceInvariance,
-        "eq:s_def sos, PAPER-NOTES item 3",
+        "eq:s_def sos, docs/paper-notes.md#claim-6",
         ("c", d.c),
         Relation::Ge,
         (
@@ -342,7 +342,7 @@ fn point(scn: &Scenario, d: Design, x0: State) -> (Point, Vec<Condition>) {
         if let Some(u_max) = d.u_max {
             v.push(Condition::new(
                 Id::UBoundWithinLimit,
-                "derived in check.rs (actuator limit)",
+                "derived in the ppsmc_engine::analysis docs (actuator limit)",
                 ("U (bound on |u|)", cert.u_bound),
                 Relation::Le,
                 ("u_max", u_max),
@@ -374,9 +374,11 @@ fn envelope(
     scn: &Scenario,
 ) -> Condition {
     let eq = match d.kind {
-        LawKind::FirstOrderPpf => "thm:first_order (1); derived in check.rs",
-        LawKind::PpfAsWritten => "eq:s_def sos; derived in check.rs (p' = (s - (c + rho') p)/rho)",
-        _ => "PAPER-NOTES (barrier surface); derived in check.rs",
+        LawKind::FirstOrderPpf => "thm:first_order (1); derived in the ppsmc_engine::analysis docs",
+        LawKind::PpfAsWritten => {
+            "eq:s_def sos; derived in the ppsmc_engine::analysis docs (p' = (s - (c + rho') p)/rho)"
+        }
+        _ => "docs/paper-notes.md#barrier-surface; derived in the ppsmc_engine::analysis docs",
     };
     Condition::new(
         Id::EnvelopeCertificate,

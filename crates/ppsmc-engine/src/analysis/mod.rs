@@ -24,7 +24,7 @@
 //!   outside the tube; `residual_radius` for the Gaussian law). With another sign it is
 //!   sup { r in (0, eps] : G_in(r) sigma(r) <= dbar } (found on a grid and refined by
 //!   bisection): the smoothed sign vanishes at 0, so r > 0 even for the Gaussian law.
-//! - `surface_invariance` (as-written law, PAPER-NOTES item 3): c >= R. On s = 0,
+//! - `surface_invariance` (as-written law, docs/paper-notes.md#claim-6): c >= R. On s = 0,
 //!   d/dt(e1/rho) = -(c + rho')(e1/rho)/rho, which grows while c < -rho'(t).
 //! - `envelope_certificate` (PPF-aware laws): a certified bound P on sup_t |e1|/rho, which
 //!   must be < 1. Derived below.
@@ -86,7 +86,7 @@
 //! eps) and T_tot = T_out + T_in, each next to the time the simulation measures (first
 //! grid time with |s| <= eps0, <= eps, and from tube entry into the residual set); and the
 //! certificates' S, Xi, P and U next to the simulated sup |s|, sup |xi|, J_peak and peak
-//! |u_unsat|. PAPER-NOTES item 5: T_in (mixed) ignores the disturbance and is a
+//! |u_unsat|. docs/paper-notes.md#claim-4: T_in (mixed) ignores the disturbance and is a
 //! fixed-time estimate that can exceed the horizon; the printed Gaussian bound uses eps0
 //! where eps belongs.
 //!

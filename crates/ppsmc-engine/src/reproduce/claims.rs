@@ -1,6 +1,7 @@
-//! PAPER-NOTES items 1-5 checked against the numbers of a run: each [`Claim`] says
-//! whether the discrepancy is confirmed and carries the numbers that show it
-//! ([`Finding`]); the binary words them.
+//! Five of the paper's claims checked against the numbers of a run (the claims of
+//! `docs/paper-notes.md` that a run can test): each [`Claim`] says whether the paper's
+//! claim fails in this run and carries the numbers that show it ([`Finding`]); the binary
+//! words them.
 
 use super::{FirstOrderCase, XI_CLAMP};
 use crate::scenario::{RunResult, Scenario};
@@ -8,16 +9,29 @@ use ppsmc_core::prelude::*;
 use ppsmc_core::theory;
 use ppsmc_sim::prelude::*;
 
-/// One PAPER-NOTES item, checked.
+/// One of the paper's claims, checked.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Claim {
-    /// Whether this run's numbers confirm the discrepancy.
-    pub confirmed: bool,
+    /// Whether this run's numbers show the paper's claim failing.
+    pub fails: bool,
     /// The numbers.
     pub finding: Finding,
 }
 
-/// The numbers of one PAPER-NOTES item.
+impl Finding {
+    /// The claim's number in `docs/paper-notes.md` (its anchor is `#claim-N`).
+    pub fn paper_notes_claim(&self) -> u8 {
+        match self {
+            Finding::InfeasibleInitial { .. } => 1,
+            Finding::InnerTube { .. } => 3,
+            Finding::LinearSurface { .. } => 6,
+            Finding::ClampHides { .. } => 7,
+            Finding::TInBound { .. } => 4,
+        }
+    }
+}
+
+/// The numbers of one checked claim.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Finding {
     /// Item 1: first-order initial conditions outside the envelope.
@@ -132,7 +146,7 @@ pub fn tube_escape(trace: &Trace, eps: f64) -> Option<TubeEscape> {
     })
 }
 
-/// Checks PAPER-NOTES items 1-5 against this run's numbers. Items 2 and 5 are left out
+/// Checks the five claims against this run's numbers. Items 2 and 5 are left out
 /// when the first-order scenario's controller has no mixed-power inner gain.
 pub fn check(
     so: &Scenario,
@@ -150,7 +164,7 @@ pub fn check(
     items.extend(inner_tube(fo, first_run));
     items.push(linear_surface(so, non, ppf));
     items.push(Claim {
-        confirmed: clamped.j_viol == 0.0
+        fails: clamped.j_viol == 0.0
             && clamped.j_peak <= XI_CLAMP + 1e-9
             && ppf.metrics.j_viol > 0.0,
         finding: Finding::ClampHides {
@@ -174,7 +188,7 @@ fn infeasible_initial(fo: &Scenario) -> Claim {
         .collect();
     let xi0 = xi_from_x(3.0, fo.ppf.rho0()).unwrap_or(f64::NAN);
     Claim {
-        confirmed: infeasible.len() == 2,
+        fails: infeasible.len() == 2,
         finding: Finding::InfeasibleInitial {
             infeasible,
             rho0: fo.ppf.rho0(),
@@ -205,7 +219,7 @@ fn inner_tube(fo: &Scenario, first_run: Option<&RunResult>) -> Option<Claim> {
         Some(Some(e)) => TubeRun::Left(e),
     };
     Some(Claim {
-        confirmed: g_in < dbar_eps && residual > g.eps,
+        fails: g_in < dbar_eps && residual > g.eps,
         finding: Finding::InnerTube {
             g_in,
             dbar_eps,
@@ -223,7 +237,7 @@ fn linear_surface(so: &Scenario, non: &RunResult, ppf: &RunResult) -> Claim {
         .and_then(|d| d.spec.c)
         .unwrap_or(f64::NAN);
     Claim {
-        confirmed: ppf.metrics.j_viol > 0.0,
+        fails: ppf.metrics.j_viol > 0.0,
         finding: Finding::LinearSurface {
             sup_neg_rho_dot: so.ppf.sup_neg_rho_dot(),
             c,
@@ -236,7 +250,7 @@ fn linear_surface(so: &Scenario, non: &RunResult, ppf: &RunResult) -> Claim {
     }
 }
 
-/// Item 5. Confirmed when the mixed-power bound exceeds the second-order scenario's
+/// Item 5. The claim fails when the mixed-power bound exceeds the second-order scenario's
 /// horizon; the finding names the first-order scenario's (the two are the same, 10 s).
 fn t_in_bound(so: &Scenario, fo: &Scenario) -> Option<Claim> {
     let (_, a, b, alpha) = mixed_power(fo)?;
@@ -255,7 +269,7 @@ fn t_in_bound(so: &Scenario, fo: &Scenario) -> Option<Claim> {
         InnerLaw::MixedPower { .. } => None,
     });
     Some(Claim {
-        confirmed: t_in > so.sim.t_end,
+        fails: t_in > so.sim.t_end,
         finding: Finding::TInBound {
             t_in,
             horizon: fo.sim.t_end,

@@ -1,6 +1,6 @@
 //! The engine of `ppsmc reproduce`: the paper's Fig. 1, Fig. 2 and Table I as the
 //! equations give them, next to what the paper printed, with every discrepancy of
-//! PAPER-NOTES checked by the numbers of this run ([`claims`]). Everything is typed
+//! claims of `docs/paper-notes.md` checked by the numbers of this run ([`claims`]). Everything is typed
 //! data; the `ppsmc` binary writes the tables, report, figures and traces.
 //!
 //! The robustness check of the certified design (Monte Carlo, [`ROBUSTNESS_RUNS`] runs
@@ -32,7 +32,7 @@ pub const ROBUSTNESS_RUNS: usize = 1000;
 pub const ROBUSTNESS_SEED: u64 = 1;
 /// The names of Table I's metrics, in the order of [`table_values`].
 pub const METRIC_NAMES: [&str; 5] = ["J_u", "J_peak", "J_viol", "IAE", "ISE"];
-/// Where the xi-clamped simulation clamps |e1|/rho (PAPER-NOTES item 4).
+/// Where the xi-clamped simulation clamps |e1|/rho (docs/paper-notes.md#claim-7).
 pub const XI_CLAMP: f64 = 0.999;
 
 /// Table I's metrics of a run, in the order of [`METRIC_NAMES`].
@@ -120,7 +120,7 @@ pub struct Reproduction {
     pub readings: Vec<Reading>,
     /// Fig. 1's initial conditions, in the scenario's order.
     pub first_order_cases: Vec<FirstOrderCase>,
-    /// PAPER-NOTES items 1-5, checked.
+    /// Five of the paper's claims, checked (docs/paper-notes.md#claims).
     pub claims: Vec<Claim>,
 }
 
@@ -327,7 +327,7 @@ fn readings(
         ),
         reading(
             "xi_clamped",
-            "The PPF-aware loop simulated in the xi coordinate with xi clamped at erfinv(0.999) and e1 reported as rho erf(xi) (PAPER-NOTES item 4). The clamp makes |e1|/rho <= 0.999 by construction: it HIDES the real violation of the physical state shown by `as_written`; it is not a valid simulation of the plant.".into(),
+            "The PPF-aware loop simulated in the xi coordinate with xi clamped at erfinv(0.999) and e1 reported as rho erf(xi) (docs/paper-notes.md#claim-7). The clamp makes |e1|/rho <= 0.999 by construction: it HIDES the real violation of the physical state shown by `as_written`; it is not a valid simulation of the plant.".into(),
             clamped,
         ),
         reading(
@@ -346,7 +346,7 @@ fn readings(
 
 /// Runs the paper's experiments (all but the robustness check) on the built-in
 /// scenarios `paper-second-order`, `paper-second-order-certified` and
-/// `paper-first-order`, and checks PAPER-NOTES items 1-5.
+/// `paper-first-order`, and checks five of the paper's claims.
 ///
 /// # Errors
 /// [`Error::Input`] if a built-in scenario does not load, [`Error::Failed`] if one
@@ -410,7 +410,7 @@ mod tests {
         let names: Vec<&str> = r.readings.iter().map(|r| r.name).collect();
         assert_eq!(names, ["as_written", "xi_clamped", "certified"]);
         assert_eq!(r.claims.len(), 5);
-        assert!(r.claims.iter().all(|c| c.confirmed), "{:?}", r.claims);
+        assert!(r.claims.iter().all(|c| c.fails), "{:?}", r.claims);
         assert!(matches!(
             r.claims[1].finding,
             Finding::InnerTube {

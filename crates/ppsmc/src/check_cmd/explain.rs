@@ -37,7 +37,7 @@ pub(super) fn condition_detail(c: &analysis::Condition) -> String {
                 format!("inside the envelope: xi0 = erfinv({e1}/{rho0}) = {}", num(xi0))
             } else {
                 format!(
-                    "|e1(0)| >= rho(0): xi0 = erfinv(e1(0)/rho0) is {} (PAPER-NOTES item 1); this initial condition is not simulated and no gain can satisfy the guidelines for it",
+                    "|e1(0)| >= rho(0): xi0 = erfinv(e1(0)/rho0) is {} (docs/paper-notes.md#claim-1); this initial condition is not simulated and no gain can satisfy the guidelines for it",
                     if a == rho0 { "infinite" } else { "undefined" }
                 )
             }
@@ -62,8 +62,8 @@ pub(super) fn condition_detail(c: &analysis::Condition) -> String {
         (_, Facts::Residual { sign, inner, r, eps, dbar, dbar_name }) => {
             residual_detail(sign, inner, r, eps, (dbar, dbar_name))
         }
-        (_, Facts::TIn { inner: InnerLaw::MixedPower { .. } }) => "the inner-tube settling bound of Theorem 1 must fall within the horizon for the theorem to say anything about the run; it is a fixed-time estimate that ignores the disturbance (PAPER-NOTES item 5)".into(),
-        (_, Facts::TIn { inner: InnerLaw::Gaussian { .. } }) => "the Gaussian corollary's settling bound (with the tube width eps; the paper prints eps0, PAPER-NOTES item 5) must fall within the horizon; none exists unless Lambda sqrt(pi/2) > dbar".into(),
+        (_, Facts::TIn { inner: InnerLaw::MixedPower { .. } }) => "the inner-tube settling bound of Theorem 1 must fall within the horizon for the theorem to say anything about the run; it is a fixed-time estimate that ignores the disturbance (docs/paper-notes.md#claim-4)".into(),
+        (_, Facts::TIn { inner: InnerLaw::Gaussian { .. } }) => "the Gaussian corollary's settling bound (with the tube width eps; the paper prints eps0, docs/paper-notes.md#claim-4) must fall within the horizon; none exists unless Lambda sqrt(pi/2) > dbar".into(),
         (ConditionId::SurfaceInvariance, _) => "Psi(xi) = e1/rho, so s = e2 + (c/rho) e1 is a linear time-varying surface; on s = 0, d/dt(e1/rho) = -(c + rho')(e1/rho)/rho grows while c < -rho'(t)".into(),
         (_, Facts::Envelope { .. }) => envelope_detail(&c.facts),
         (_, Facts::UBound { kind, certified, sampled }) => u_bound_detail(kind, certified, sampled, c.holds),
@@ -271,7 +271,7 @@ pub(super) fn bound_detail(b: &analysis::Bound) -> String {
         BoundId::TInMixed => (
             what_in,
             format!(
-                "PAPER-NOTES item 5: a fixed-time estimate that ignores the disturbance ({}).",
+                "docs/paper-notes.md#claim-4: a fixed-time estimate that ignores the disturbance ({}).",
                 match f.raw {
                     Some(t) if t > f.t_end =>
                         format!("here {} s > the horizon T = {} s", num(Some(t)), f.t_end),
@@ -282,11 +282,11 @@ pub(super) fn bound_detail(b: &analysis::Bound) -> String {
         ),
         BoundId::TInGaussPrinted => (
             what_in,
-            "PAPER-NOTES item 5: eps0/(Lambda sqrt(pi/2) - dbar) uses eps0 where the tube width eps belongs.".into(),
+            "docs/paper-notes.md#claim-4: eps0/(Lambda sqrt(pi/2) - dbar) uses eps0 where the tube width eps belongs.".into(),
         ),
         BoundId::TInGauss => (
             what_in,
-            "eps/(Lambda sqrt(pi/2) - dbar): the corollary with the tube width eps (PAPER-NOTES item 5); it uses G_in(0), not min G_in = G_in(eps), and reaching 0 needs the hard sign.".into(),
+            "eps/(Lambda sqrt(pi/2) - dbar): the corollary with the tube width eps (docs/paper-notes.md#claim-4); it uses G_in(0), not min G_in = G_in(eps), and reaching 0 needs the hard sign.".into(),
         ),
         BoundId::TTot => (format!("first grid time with {w} <= {target}"), String::new()),
         _ => return sup_detail(b.id, f.kind).into(),
