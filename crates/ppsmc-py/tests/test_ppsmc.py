@@ -54,6 +54,14 @@ def test_metrics_equal_the_golden_metrics_json(path):
     assert list(res.metrics) == res.names
 
 
+def same_column(k, got, want):
+    """A trace column against the CLI's CSV: bit for bit, except t, which the CSV prints as
+    the grid's decimal (0.018, not 0.018000000000000002: within two ulps)."""
+    if k == "t":
+        return np.allclose(got, want, rtol=4.5e-16, atol=0.0)
+    return np.array_equal(got, want, equal_nan=True)
+
+
 def read_trace_csv(path):
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
@@ -76,7 +84,7 @@ def test_traces_equal_the_cli_trace_csvs(path, tmp_path):
         want = read_trace_csv(out / f"trace_{name}.csv")  # shipped keys are file-safe
         for k in TRACE_COLUMNS:
             got = tr[k].astype(np.float64)
-            assert np.array_equal(got, want[k], equal_nan=True), (name, k)
+            assert same_column(k, got, want[k]), (name, k)
 
 
 def bad_file(tmp_path):
@@ -204,7 +212,7 @@ def test_sweep_traces_equal_the_cli(tmp_path):
     for i, tr in s["traces"].items():
         want = read_trace_csv(out / f"trace_{i}.csv")
         for k in TRACE_COLUMNS:
-            assert np.array_equal(tr[k].astype(np.float64), want[k], equal_nan=True), (i, k)
+            assert same_column(k, tr[k].astype(np.float64), want[k]), (i, k)
 
 
 def test_sweep_errors(tmp_path):

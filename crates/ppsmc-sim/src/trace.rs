@@ -219,7 +219,9 @@ impl Trace {
         "d",
     ];
     /// Writes the trace as CSV (header row, one row per step; xi is empty where the law
-    /// did not compute it). Values are printed with Rust's shortest round-trip format.
+    /// did not compute it). Values are printed with Rust's shortest round-trip format,
+    /// except t, printed as the grid's decimal ([`csv_time`]: `0.018`, not
+    /// `0.018000000000000002`).
     pub fn write_csv<W: std::io::Write>(&self, mut w: W) -> std::io::Result<()> {
         writeln!(w, "{}", Self::CSV_HEADER.join(","))?;
         for r in self.rows() {
@@ -227,7 +229,7 @@ impl Trace {
             writeln!(
                 w,
                 "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                csv_num(r.t),
+                csv_time(r.t),
                 csv_num(r.e1),
                 csv_num(r.e2),
                 csv_num(r.u),
@@ -244,6 +246,25 @@ impl Trace {
         }
         Ok(())
     }
+}
+
+/// A grid time t_k = k dt for CSV: the shortest decimal within two ulps of `t` (so
+/// 18 * 0.001 = 0.018000000000000002 prints `0.018`, the time the grid means); a value
+/// with no such short form prints as [`csv_num`] does. The text reads back to within two
+/// ulps of `t`.
+pub fn csv_time(t: f64) -> String {
+    if t.is_finite() && t != 0.0 {
+        let tol = 2.0 * (t.abs().next_up() - t.abs());
+        for p in 0..16 {
+            let text = format!("{t:.p$e}");
+            if let Ok(r) = text.parse::<f64>()
+                && (r - t).abs() <= tol
+            {
+                return csv_num(r);
+            }
+        }
+    }
+    csv_num(t)
 }
 
 /// A number for CSV: the shortest text that reads back to the same f64, in exponent

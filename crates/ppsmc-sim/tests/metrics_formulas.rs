@@ -134,3 +134,27 @@ fn csv_numbers_round_trip_and_stay_short() {
         assert_eq!(t.parse::<f64>().unwrap(), v, "{t}");
     }
 }
+
+#[test]
+fn grid_times_print_as_the_grids_decimals_within_two_ulps() {
+    use ppsmc_sim::trace::csv_time;
+    for (k, dt, text) in [
+        (18u32, 1e-3, "0.018"),
+        (3, 0.1, "0.3"),
+        (10_000, 1e-3, "10"),
+        (7, 2.5e-4, "0.00175"),
+        (123_457, 1e-6, "0.123457"),
+        (0, 1e-3, "0"),
+    ] {
+        let t = f64::from(k) * dt;
+        assert_eq!(csv_time(t), text, "k = {k}, dt = {dt}: t = {t:?}");
+        let back: f64 = csv_time(t).parse().unwrap();
+        assert!(
+            (back - t).abs() <= 2.0 * (t.abs().next_up() - t.abs()),
+            "{t}"
+        );
+    }
+    // A time with no short form keeps its digits.
+    let t = std::f64::consts::PI;
+    assert_eq!(csv_time(t).parse::<f64>().unwrap(), t);
+}

@@ -43,7 +43,7 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = crate::tune_cmd::ObjectiveArg::Iae)]
         objective: crate::tune_cmd::ObjectiveArg,
         /// Actuator limit |u| <= U_MAX (default: the template controller's u_max).
-        #[arg(long, value_name = "U_MAX")]
+        #[arg(long, value_name = "U_MAX", allow_negative_numbers = true)]
         u_max: Option<f64>,
         /// Write the tuned scenario (one controller, `certified`) to this TOML file.
         #[arg(long, value_name = "FILE")]

@@ -246,3 +246,24 @@ fn stale_traces_from_an_earlier_run_are_pointed_out() {
     assert!(!text.contains("trace_ppf.csv in"), "{text}");
     assert!(out.join("trace_old.csv").exists(), "it is not removed");
 }
+
+#[test]
+fn a_negative_u_max_is_parsed_and_refused_by_name() {
+    let o = common::bin()
+        .args([
+            "tune",
+            "paper-second-order",
+            "--u-max",
+            "-1",
+            "--budget",
+            "quick",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--u-max must be a finite number > 0, got -1"),
+        "{err}"
+    );
+}
