@@ -254,7 +254,9 @@ impl Trace {
 /// ulps of `t`.
 pub fn csv_time(t: f64) -> String {
     if t.is_finite() && t != 0.0 {
-        let tol = 2.0 * (t.abs().next_up() - t.abs());
+        // Two ulps of |t| (the next float up, from its bits: t is finite and non-zero).
+        let a = t.abs();
+        let tol = 2.0 * (f64::from_bits(a.to_bits() + 1) - a);
         for p in 0..16 {
             let text = format!("{t:.p$e}");
             if let Ok(r) = text.parse::<f64>()
