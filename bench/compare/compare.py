@@ -375,7 +375,7 @@ def main() -> None:
 
     # ---- targets
     print()
-    print("targets (from issue 6):")
+    print("the project's speed targets (README, Speed):")
     for law in LAWS:
         s1 = runs[law]["seconds_per_run"]
         sn = runs[law]["seconds_per_run_all_threads"]
