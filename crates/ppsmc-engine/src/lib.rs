@@ -18,3 +18,4 @@ pub mod sweep;
 pub mod tune;
 
 pub use error::Error;
+pub use sweep::{NoProgress, Progress};

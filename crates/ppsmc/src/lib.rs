@@ -9,6 +9,7 @@ pub mod format;
 pub mod list;
 pub mod output;
 pub mod plots;
+pub mod progress;
 pub mod reproduce;
 pub mod run_cmd;
 pub mod sweep_cmd;

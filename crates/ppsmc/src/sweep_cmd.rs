@@ -5,9 +5,7 @@
 use crate::plots;
 use crate::run_cmd::file_safe;
 use anyhow::Result;
-use ppsmc_engine::sweep::{
-    self, Figure, FigureKind, Manifest, Progress, Shard, Summary, Sweep, SweepReport,
-};
+use ppsmc_engine::sweep::{self, Figure, FigureKind, Manifest, Shard, Summary, Sweep, SweepReport};
 use std::path::{Path, PathBuf};
 
 /// Options of `ppsmc sweep`.
@@ -21,44 +19,6 @@ pub struct SweepOptions {
     pub threads: Option<usize>,
     /// Never show the progress bar.
     pub quiet: bool,
-}
-
-/// The progress bar (hidden when quiet or when stderr is not a terminal).
-struct Bar(indicatif::ProgressBar);
-
-impl Bar {
-    fn new(quiet: bool) -> Self {
-        use std::io::IsTerminal;
-        if quiet || !std::io::stderr().is_terminal() {
-            return Self(indicatif::ProgressBar::hidden());
-        }
-        let pb = indicatif::ProgressBar::new(0);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{wide_bar}] {human_pos}/{human_len} runs, {rate}, ETA {eta}",
-        ) {
-            let style = style.progress_chars("=> ").with_key(
-                "rate",
-                |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
-                    let _ = write!(w, "{:.0} runs/s", s.per_sec());
-                },
-            );
-            pb.set_style(style);
-        }
-        Self(pb)
-    }
-}
-
-impl Progress for Bar {
-    fn start(&self, runs: u64) {
-        self.0.set_length(runs);
-        self.0.reset();
-    }
-    fn advance(&self, runs: u64) {
-        self.0.inc(runs);
-    }
-    fn finish(&self) {
-        self.0.finish_and_clear();
-    }
 }
 
 /// The default output folder: `results/<name>`, plus `/shard-K-of-N` when sharded.
@@ -97,7 +57,11 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
         shard: opts.shard,
         threads: opts.threads,
     };
-    let r = sweep::run_sweep(sweep, &engine_opts, &Bar::new(opts.quiet))?;
+    let r = sweep::run_sweep(
+        sweep,
+        &engine_opts,
+        &crate::progress::Bar::new(opts.quiet, "runs"),
+    )?;
     if r.infeasible > 0 {
         eprintln!(
             "warning: {} of {} runs start outside the envelope (|e1(0)| >= rho0) and \
