@@ -177,6 +177,17 @@ pub fn load(scenario: &str) -> Result<Scenario> {
 /// # Errors
 /// [`Error::Failed`] when a controller cannot be built.
 pub fn run_scenario(scn: &Scenario) -> Result<RunOutput> {
+    run_scenario_with(scn, &crate::NoProgress)
+}
+
+/// [`run_scenario`], telling `progress` of each finished run (controller x initial
+/// condition).
+///
+/// # Errors
+/// [`Error::Failed`] when a controller cannot be built.
+pub fn run_scenario_with(scn: &Scenario, progress: &dyn crate::Progress) -> Result<RunOutput> {
+    let feasible = scn.initial.iter().filter(|x| scn.feasible(x)).count();
+    progress.start((feasible * scn.controllers.len()) as u64);
     let mut entries = IndexMap::new();
     let mut traces: Vec<(String, Trace)> = Vec::new();
     let mut infeasible = Vec::new();
@@ -214,9 +225,11 @@ pub fn run_scenario(scn: &Scenario) -> Result<RunOutput> {
                 },
             );
             traces.push((key, r.trace));
+            progress.advance(1);
         }
         first = false;
     }
+    progress.finish();
     let metrics = MetricsFile {
         scenario: scn.name.clone(),
         controllers: entries,

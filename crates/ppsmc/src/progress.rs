@@ -27,6 +27,8 @@ impl Bar {
             );
             pb.set_style(style);
         }
+        // Redraw (elapsed time, ETA) even while one long run holds the count still.
+        pb.enable_steady_tick(std::time::Duration::from_millis(250));
         Self(pb)
     }
 }

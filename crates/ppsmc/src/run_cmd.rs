@@ -50,7 +50,8 @@ pub fn run(scenario: &str, out: Option<&Path>) -> Result<MetricsFile> {
 /// Runs a validated scenario, writes its files into `out` and prints the table.
 pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
     crate::output::create_out_dir(out)?;
-    let RunOutput { metrics, traces } = ppsmc_engine::run::run_scenario(scn)?;
+    let bar = crate::progress::Bar::new(false, "runs");
+    let RunOutput { metrics, traces } = ppsmc_engine::run::run_scenario_with(scn, &bar)?;
     let written: Vec<String> = traces.iter().map(|(k, _)| trace_file_name(k)).collect();
     for ((_, trace), name) in traces.iter().zip(&written) {
         write_trace(&out.join(name), trace)?;
