@@ -45,6 +45,14 @@ pub enum Param {
     G,
     /// A measured state or time value given to a control step.
     Measurement,
+    /// Lipschitz bound L of a differentiator (`estimator`).
+    Lipschitz,
+    /// A sampling period tau (`estimator`).
+    Tau,
+    /// A differentiator's lambda (`estimator`).
+    DiffLambda,
+    /// A high-gain observer's eps (`estimator`).
+    ObserverEps,
 }
 
 impl Param {
@@ -71,6 +79,10 @@ impl Param {
             Param::DMax => "d_max",
             Param::G => "g",
             Param::Measurement => "measurement",
+            Param::Lipschitz => "lipschitz",
+            Param::Tau => "tau",
+            Param::DiffLambda => "lambda",
+            Param::ObserverEps => "eps",
         }
     }
 }

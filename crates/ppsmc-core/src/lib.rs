@@ -42,6 +42,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod error;
+pub mod estimator;
 pub mod gain;
 pub mod law;
 pub mod paper;
@@ -58,6 +59,9 @@ pub use real::Real;
 pub mod prelude {
     pub use crate::Real;
     pub use crate::error::{ConfigError, Constraint, Param, StepError};
+    pub use crate::estimator::{
+        DiffOrder, DiffState, Differentiator, DifferentiatorConfig, Estimator, HighGainObserver,
+    };
     pub use crate::gain::{GainEval, HybridGain, HybridGainConfig, InnerLaw, Region};
     pub use crate::law::{
         ControlOutput, Controller, FirstOrderPpf, Law, LawConfig, LawCore, LawKind, LawState,
