@@ -17,20 +17,26 @@
 //! assert_eq!(run.trace.len(), 10_001);
 //! ```
 
+pub mod deployed;
 pub mod disturbance;
 pub mod metrics;
 pub mod plant;
 pub mod simulate;
+pub mod stages;
 pub mod trace;
 
 /// The items most runs need.
 pub mod prelude {
+    pub use crate::deployed::{Deployment, simulate_deployed_into};
     pub use crate::disturbance::{Disturbance, GridSignal, RandomSignal, Signal, Sine};
     pub use crate::metrics::{Metrics, MetricsAcc, metrics};
     pub use crate::plant::{FnPlant, Integrator1, Order, OscillatorPlant, Plant, State};
     pub use crate::simulate::{
         Integrator, SimConfig, SimError, SimResult, Stop, simulate, simulate_into,
         simulate_signal_into, simulate_xi_clamped,
+    };
+    pub use crate::stages::{
+        Actuator, ActuatorConfig, Channel, Noise, RefSignal, Reference, Sensor, SensorConfig,
     };
     pub use crate::trace::{Discard, Exit, Recorder, Row, Trace};
 }

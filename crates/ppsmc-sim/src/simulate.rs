@@ -202,7 +202,7 @@ impl Stop {
             }
         }
     }
-    fn from_step(e: StepError, t: f64) -> Self {
+    pub(crate) fn from_step(e: StepError, t: f64) -> Self {
         match e {
             StepError::OutsideEnvelope { ratio, .. } => Stop::EnvelopeLeft { t, ratio },
             StepError::InputGainTooSmall { g } => Stop::InputGainTooSmall { t, g },
@@ -286,13 +286,20 @@ pub fn advance<P: Plant, D: Disturbance>(
 
 /// One Euler step with u and d held.
 #[inline(always)]
-fn euler_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: f64, dt: f64) -> State {
+pub(crate) fn euler_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: f64, dt: f64) -> State {
     add(x, dt, &plant.deriv(t, x, u, d))
 }
 
 /// One RK4 step with u held; d = [d(t), d(t + dt/2), d(t + dt)].
 #[inline(always)]
-fn rk4_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: [f64; 3], dt: f64) -> State {
+pub(crate) fn rk4_step<P: Plant>(
+    plant: &P,
+    t: f64,
+    x: &State,
+    u: f64,
+    d: [f64; 3],
+    dt: f64,
+) -> State {
     let h2 = 0.5 * dt;
     let k1 = plant.deriv(t, x, u, d[0]);
     let k2 = plant.deriv(t + h2, &add(x, h2, &k1), u, d[1]);
