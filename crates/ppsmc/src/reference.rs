@@ -245,10 +245,28 @@ fn refs(p: &Value) -> Vec<String> {
         p.pointer("/additionalProperties/$ref")
             .and_then(Value::as_str),
     );
+    // An optional table: `anyOf: [{ $ref }, { type: null }]`.
+    if let Some(r) = optional_ref(p) {
+        push(r.get("$ref").and_then(Value::as_str));
+    }
     v
 }
 
+/// The `{ $ref }` of an optional table's `anyOf: [{ $ref }, { type: null }]`.
+fn optional_ref(p: &Value) -> Option<&Value> {
+    let alts = p.get("anyOf").and_then(Value::as_array)?;
+    let is_null = |v: &Value| v.get("type").and_then(Value::as_str) == Some("null");
+    match alts.as_slice() {
+        [a, b] if is_null(b) && a.get("$ref").is_some() => Some(a),
+        [a, b] if is_null(a) && b.get("$ref").is_some() => Some(b),
+        _ => None,
+    }
+}
+
 fn type_name(p: &Value, defs: &Map<String, Value>) -> String {
+    if let Some(r) = optional_ref(p) {
+        return type_name(r, defs);
+    }
     if let Some(r) = p.get("$ref").and_then(Value::as_str) {
         let name = r.trim_start_matches("#/$defs/");
         return match defs.get(name) {

@@ -1001,6 +1001,7 @@ fn tuned_file(
         ppf: src.ppf,
         sim: src.sim,
         controllers,
+        ..src.clone()
     }
 }
 

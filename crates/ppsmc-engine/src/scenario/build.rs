@@ -69,6 +69,8 @@ pub struct Scenario {
     pub sim: SimConfig,
     /// The controllers.
     pub controllers: Vec<ControllerDef>,
+    /// The deployed-loop stages (ideal by default).
+    pub deploy: super::deploy::DeploySetup,
 }
 
 /// The key path, relative to its table, of the scenario key that sets `param`: the
@@ -237,6 +239,18 @@ impl Scenario {
             g_min,
         };
         let controllers = controller_defs(&file, &parts, &initial)?;
+        let deploy = super::deploy::build(
+            &super::deploy::DeployKeys {
+                model: file.model.as_ref(),
+                control: file.control.as_ref(),
+                sensor: file.sensor.as_ref(),
+                estimator: file.estimator.as_ref(),
+                actuator: file.actuator.as_ref(),
+                reference: file.reference.as_ref(),
+            },
+            plant.order(),
+            &sim,
+        )?;
         Ok(Self {
             name: file.name,
             description: file.description,
@@ -249,6 +263,7 @@ impl Scenario {
             ppf,
             sim,
             controllers,
+            deploy,
         })
     }
 
@@ -307,10 +322,31 @@ impl Scenario {
         rec: &mut R,
     ) -> Stop {
         let sim = &self.sim;
+        if !self.deploy.is_ideal() {
+            return self.simulate_deployed(law, signal, x0, rec);
+        }
         match &self.plant {
             BuiltPlant::Oscillator(p) => simulate_signal_into(p, law, signal, x0, sim, rec),
             BuiltPlant::Integrator(p) => simulate_signal_into(p, law, signal, x0, sim, rec),
             BuiltPlant::Expr(p) => simulate_signal_into(p.as_ref(), law, signal, x0, sim, rec),
+        }
+    }
+
+    /// [`Scenario::simulate`] through the deployed loop (`simulate_deployed_into`),
+    /// whatever the stages: with all at their defaults it gives the ideal loop's rows.
+    pub fn simulate_deployed<C: Controller<f64>, R: Recorder>(
+        &self,
+        law: &C,
+        signal: &Signal,
+        x0: State,
+        rec: &mut R,
+    ) -> Stop {
+        let (sim, ppf) = (&self.sim, &self.ppf);
+        let dep = self.deploy.deployment(&self.plant);
+        let p = &self.plant;
+        match signal.as_sine() {
+            Some(s) => simulate_deployed_into(p, &dep, law, ppf, &s, x0, sim, rec),
+            None => simulate_deployed_into(p, &dep, law, ppf, signal, x0, sim, rec),
         }
     }
 
@@ -541,16 +577,26 @@ fn controller_defs(
 
 /// The plant of a scenario file.
 fn build_plant(spec: &PlantSpec) -> Result<BuiltPlant, (String, String)> {
+    build_plant_in(spec, "plant")
+}
+
+/// A plant from `spec` written in table `table` (`plant` or `model`, naming keys in
+/// errors).
+pub(super) fn build_plant_in(
+    spec: &PlantSpec,
+    table: &str,
+) -> Result<BuiltPlant, (String, String)> {
+    use super::expr::ExprPlant;
     Ok(match spec {
         PlantSpec::Integrator => BuiltPlant::Integrator(Integrator1),
-        PlantSpec::Oscillator { wn, zeta } => BuiltPlant::Oscillator(
-            OscillatorPlant::new(*wn, *zeta).map_err(|e| cfg_err(e, "plant"))?,
-        ),
+        PlantSpec::Oscillator { wn, zeta } => {
+            BuiltPlant::Oscillator(OscillatorPlant::new(*wn, *zeta).map_err(|e| cfg_err(e, table))?)
+        }
         PlantSpec::FirstOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
-            super::expr::ExprPlant::new(Order::First, f, g, params)?,
+            ExprPlant::in_table(table, Order::First, f, g, params)?,
         )),
         PlantSpec::SecondOrder { f, g, params, .. } => BuiltPlant::Expr(Box::new(
-            super::expr::ExprPlant::new(Order::Second, f, g, params)?,
+            ExprPlant::in_table(table, Order::Second, f, g, params)?,
         )),
     })
 }

@@ -86,6 +86,7 @@ impl Compiled {
         order: Order,
         params: &IndexMap<String, f64>,
     ) -> Result<Self, (String, String)> {
+        let table = key.rsplit_once('.').map_or("plant", |(head, _)| head);
         for name in params.keys() {
             let reserved = ["x", "e1", "e2", "t"].contains(&name.as_str());
             let identifier = name
@@ -98,7 +99,7 @@ impl Compiled {
                 parse(name).is_ok_and(|e| e.var_names().len() == 1 && e.var_names()[0] == *name);
             if reserved || !identifier || !variable {
                 return Err((
-                    format!("plant.params.{name}"),
+                    format!("{table}.params.{name}"),
                     format!(
                         "`{name}` cannot name a parameter: names are identifiers (letters, digits, _; not starting with a digit) other than x, e1, e2, t and the expression functions (sin, exp, ...)"
                     ),
@@ -124,22 +125,24 @@ impl Compiled {
             };
             (key.to_string(), message)
         })?;
-        let state_names: &[&str] = match order {
-            Order::First => &["x"],
-            Order::Second => &["e1", "e2"],
+        let state_names: &[&str] = match (table, order) {
+            ("reference", _) => &[],
+            (_, Order::First) => &["x"],
+            (_, Order::Second) => &["e1", "e2"],
         };
         let mut sources = Vec::new();
         for name in expr.var_names() {
+            let state = !state_names.is_empty();
             let src = match (order, name.as_str()) {
-                (Order::First, "x") | (Order::Second, "e1") => Source::X0,
-                (Order::Second, "e2") => Source::X1,
+                (Order::First, "x") | (Order::Second, "e1") if state => Source::X0,
+                (Order::Second, "e2") if state => Source::X1,
                 (_, "t") => Source::T,
                 (_, "pi") if !params.contains_key("pi") => Source::Param(std::f64::consts::PI),
                 _ => match params.get(name) {
                     Some(v) if v.is_finite() => Source::Param(*v),
                     Some(_) => {
                         return Err((
-                            format!("plant.params.{name}"),
+                            format!("{table}.params.{name}"),
                             format!("parameter {name} must be finite"),
                         ));
                     }
@@ -147,8 +150,11 @@ impl Compiled {
                         return Err((
                             key.to_string(),
                             format!(
-                                "unknown variable `{name}` in `{text}`; use {}, t, pi, or a name from [plant.params]",
-                                state_names.join(", ")
+                                "unknown variable `{name}` in `{text}`; use {}t, pi, or a name from [{table}.params]",
+                                state_names
+                                    .iter()
+                                    .map(|n| format!("{n}, "))
+                                    .collect::<String>()
                             ),
                         ));
                     }
@@ -201,11 +207,62 @@ impl ExprPlant {
         g: &str,
         params: &IndexMap<String, f64>,
     ) -> Result<Self, (String, String)> {
+        Self::in_table("plant", order, f, g, params)
+    }
+
+    /// [`ExprPlant::new`] for the table `table` (`plant` or `model`), which names the
+    /// keys in errors.
+    pub fn in_table(
+        table: &str,
+        order: Order,
+        f: &str,
+        g: &str,
+        params: &IndexMap<String, f64>,
+    ) -> Result<Self, (String, String)> {
         Ok(Self {
             order,
-            f: Compiled::new(f, "plant.f", order, params)?,
-            g: Compiled::new(g, "plant.g", order, params)?,
+            f: Compiled::new(f, &format!("{table}.f"), order, params)?,
+            g: Compiled::new(g, &format!("{table}.g"), order, params)?,
         })
+    }
+}
+
+/// A reference given as expressions in `t` for r, r' and r'' (`[reference]` with
+/// `kind = "expr"`).
+#[derive(Debug, Clone)]
+pub struct ExprReference {
+    r: [Compiled; 3],
+}
+
+impl ExprReference {
+    /// Parses r, r' (`dr`) and r'' (`ddr`): expressions in `t`, `pi` and the names in
+    /// `params`.
+    pub fn new(
+        r: &str,
+        dr: &str,
+        ddr: &str,
+        params: &IndexMap<String, f64>,
+    ) -> Result<Self, (String, String)> {
+        let c = |text: &str, key: &str| Compiled::new(text, key, Order::Second, params);
+        Ok(Self {
+            r: [
+                c(r, "reference.r")?,
+                c(dr, "reference.dr")?,
+                c(ddr, "reference.ddr")?,
+            ],
+        })
+    }
+}
+
+impl ppsmc_sim::stages::Reference for ExprReference {
+    #[inline]
+    fn eval(&self, t: f64) -> [f64; 3] {
+        let x = [0.0; 2];
+        [
+            self.r[0].eval(t, &x),
+            self.r[1].eval(t, &x),
+            self.r[2].eval(t, &x),
+        ]
     }
 }
 

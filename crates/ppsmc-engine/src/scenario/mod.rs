@@ -9,10 +9,12 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 mod build;
+pub mod deploy;
 pub mod expr;
 mod locate;
 
 pub use build::{BuiltPlant, ControllerDef, RunResult, Scenario};
+pub use deploy::{ControlSpec, DeploySetup, EstimatorSpec, ReferenceSpec, SensorSpec};
 pub use locate::{line_of, line_of_parts, locate_error, path_at};
 
 /// The scenarios that ship with the tool (the same files as `scenarios/`).
@@ -59,6 +61,31 @@ pub struct ScenarioFile {
     /// The controllers (at least one), compared on the same plant and disturbance; the
     /// key names the controller in outputs (`[controllers.NAME]`).
     pub controllers: IndexMap<String, ControllerSpec>,
+    // The deployed loop (docs/deployment.md); every key optional, the defaults are the
+    // ideal loop.
+    /// The controller's nominal model f_hat, g_hat, in the forms of `[plant]` (default:
+    /// the plant itself, so the law cancels the model exactly). With `[reference]`,
+    /// plant and model expressions are in the physical state: `e1` stands for y, `e2`
+    /// for y'.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<PlantSpec>,
+    /// The controller's sample period and delay (default: every `sim.dt`, no delay).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<deploy::ControlSpec>,
+    /// Measurement noise, quantization and bias per channel (default: exact).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<deploy::SensorSpec>,
+    /// e2 estimated from the sampled e1 (default: measured).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<deploy::EstimatorSpec>,
+    /// Actuator rate limit and first-order lag after the law's saturation (default:
+    /// none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuator: Option<ActuatorConfig>,
+    /// The reference r(t) that y tracks (default r = 0: regulation). `initial` then
+    /// gives the errors e(0) = (y(0) - r(0), y'(0) - r'(0)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<deploy::ReferenceSpec>,
 }
 
 /// The plant.
