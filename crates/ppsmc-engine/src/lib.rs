@@ -6,6 +6,7 @@
 //! Layers (dependencies point one way): `ppsmc` (binary) and the Python module ->
 //! `ppsmc-engine` -> `ppsmc-sim` -> `ppsmc-core`. See `docs/architecture.md`.
 
+pub mod deploy_theory;
 pub mod error;
 pub mod montecarlo;
 pub mod output;
