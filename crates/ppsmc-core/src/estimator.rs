@@ -138,6 +138,18 @@ pub struct DiffState<T> {
     pub started: bool,
 }
 
+impl<T: Real> DiffState<T> {
+    /// The estimates at the current sample, starting at (f, 0, 0) on the first.
+    #[inline]
+    fn current(&mut self, f: T) -> [T; 3] {
+        if !self.started {
+            self.z = [f, T::zero(), T::zero()];
+            self.started = true;
+        }
+        self.z
+    }
+}
+
 /// |e|^p sgn(e), with |e|^0 sgn(e) = sgn(e) and 0 at e = 0.
 #[inline]
 fn spow<T: Real>(e: T, p: T) -> T {
@@ -167,11 +179,7 @@ impl<T: Real> Differentiator<T> {
     /// t_{j-1} (z_0 is returned as predicted, not replaced by f).
     #[inline]
     pub fn step(&self, st: &mut DiffState<T>, f: T) -> [T; 3] {
-        if !st.started {
-            st.z = [f, T::zero(), T::zero()];
-            st.started = true;
-        }
-        let z = st.z;
+        let z = st.current(f);
         let e = z[0] - f;
         let tau = self.tau;
         let [k0, k1, k2] = self.k;
@@ -236,11 +244,7 @@ impl<T: Real> HighGainObserver<T> {
     /// state (started at (f, 0) by the first sample).
     #[inline]
     pub fn step(&self, st: &mut DiffState<T>, f: T) -> [T; 3] {
-        if !st.started {
-            st.z = [f, T::zero(), T::zero()];
-            st.started = true;
-        }
-        let z = st.z;
+        let z = st.current(f);
         let p = &self.phi;
         st.z = [
             p[0][0] * z[0] + p[0][1] * z[1] + self.gam[0] * f,

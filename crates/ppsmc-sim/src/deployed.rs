@@ -23,10 +23,9 @@
 
 use crate::disturbance::{Disturbance, GridSignal};
 use crate::plant::{Order, Plant, State};
-use crate::simulate::{Integrator, SimConfig, Stop, euler_step, rk4_step};
+use crate::simulate::{Integrator, SimConfig, Stop, finite2, refused, step_plant};
 use crate::stages::{Actuator, ActuatorConfig, Reference, Sensor, SensorConfig};
-use crate::trace::{Exit, Recorder, Row};
-use ppsmc_core::StepError;
+use crate::trace::{Recorder, Row};
 use ppsmc_core::estimator::{DiffState, Estimator};
 use ppsmc_core::law::{ControlOutput, Controller, LawState, Measurement};
 use ppsmc_core::ppf::{PerformanceFunction, PpfMemo};
@@ -142,7 +141,15 @@ impl<M: Plant, Rf: Reference> Sampler<'_, M, Rf> {
 /// Runs the deployed loop from the error state x0 over the horizon, feeding every row
 /// to `rec`; `ppf` gives rho(t_k) for the rows. Returns why the run ended.
 #[allow(clippy::too_many_arguments)]
-pub fn simulate_deployed_into<P, M, Rf, C, F, D, R>(
+pub fn simulate_deployed_into<
+    P: Plant,
+    M: Plant,
+    Rf: Reference,
+    C: Controller<f64>,
+    F: PerformanceFunction<f64>,
+    D: Disturbance,
+    R: Recorder,
+>(
     plant: &P,
     dep: &Deployment<M, Rf>,
     law: &C,
@@ -151,16 +158,7 @@ pub fn simulate_deployed_into<P, M, Rf, C, F, D, R>(
     x0: State,
     cfg: &SimConfig,
     rec: &mut R,
-) -> Stop
-where
-    P: Plant,
-    M: Plant,
-    Rf: Reference,
-    C: Controller<f64>,
-    F: PerformanceFunction<f64>,
-    D: Disturbance,
-    R: Recorder,
-{
+) -> Stop {
     let n = cfg.steps();
     let dt = cfg.dt;
     let hold = dep.hold.max(1);
@@ -168,7 +166,7 @@ where
     let second = plant.order() == Order::Second;
     let r0 = dep.reference.eval(0.0);
     let mut x = [x0[0] + r0[0], if second { x0[1] + r0[1] } else { 0.0 }];
-    if !(x[0].is_finite() && x[1].is_finite()) {
+    if !finite2(&x) {
         return Stop::NonFinite { t: 0.0 };
     }
     let mut sampler = Sampler {
@@ -194,14 +192,7 @@ where
             let m = sampler.measure(t, &x);
             match law.step(&mut st, &m) {
                 Ok(out) => pending.push(k / hold, out),
-                Err(err) => {
-                    if let StepError::OutsideEnvelope { .. } = err {
-                        rec.exit(&Exit { t, x: e, rho, d });
-                    }
-                    let stop = Stop::from_step(err, t);
-                    rec.stopped(&stop);
-                    return stop;
-                }
+                Err(err) => return refused(rec, err, t, e, d),
             }
         }
         let u = act.apply(pending.applied.map_or(0.0, |o| o.u));
@@ -209,16 +200,8 @@ where
         if k == n {
             break;
         }
-        if rk4 {
-            let d_mid = d_grid.next_value();
-            let d_end = d_grid.next_value();
-            x = rk4_step(plant, t, &x, u, [d, d_mid, d_end], dt);
-            d = d_end;
-        } else {
-            x = euler_step(plant, t, &x, u, d, dt);
-            d = d_grid.next_value();
-        }
-        if !(x[0].is_finite() && x[1].is_finite()) {
+        x = step_plant(plant, rk4, t, &x, u, &mut d, &mut d_grid, dt);
+        if !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }
     }

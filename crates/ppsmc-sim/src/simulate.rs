@@ -240,7 +240,7 @@ fn row(t: f64, x: &State, out: &ControlOutput<f64>, xi: Option<f64>, d: f64) -> 
 }
 
 #[inline]
-fn finite2(x: &State) -> bool {
+pub(crate) fn finite2(x: &State) -> bool {
     x[0].is_finite() && x[1].is_finite()
 }
 
@@ -286,20 +286,13 @@ pub fn advance<P: Plant, D: Disturbance>(
 
 /// One Euler step with u and d held.
 #[inline(always)]
-pub(crate) fn euler_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: f64, dt: f64) -> State {
+fn euler_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: f64, dt: f64) -> State {
     add(x, dt, &plant.deriv(t, x, u, d))
 }
 
 /// One RK4 step with u held; d = [d(t), d(t + dt/2), d(t + dt)].
 #[inline(always)]
-pub(crate) fn rk4_step<P: Plant>(
-    plant: &P,
-    t: f64,
-    x: &State,
-    u: f64,
-    d: [f64; 3],
-    dt: f64,
-) -> State {
+fn rk4_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: [f64; 3], dt: f64) -> State {
     let h2 = 0.5 * dt;
     let k1 = plant.deriv(t, x, u, d[0]);
     let k2 = plant.deriv(t + h2, &add(x, h2, &k1), u, d[1]);
@@ -309,6 +302,45 @@ pub(crate) fn rk4_step<P: Plant>(
         x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
         x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
     ]
+}
+
+/// Ends a run at t where the law refused the sample: tells `rec` the exit sample (the
+/// state x, the law's rho, d) when the state was outside the envelope, then the stop.
+#[inline(never)]
+pub(crate) fn refused<R: Recorder>(rec: &mut R, e: StepError, t: f64, x: State, d: f64) -> Stop {
+    if let StepError::OutsideEnvelope { rho, .. } = e {
+        rec.exit(&Exit { t, x, rho, d });
+    }
+    let stop = Stop::from_step(e, t);
+    rec.stopped(&stop);
+    stop
+}
+
+/// One step of the plant from (t, x) with u held: RK4 reads d(t + dt/2) and d(t + dt)
+/// from the half-step grid, Euler reads nothing more; `d` becomes d(t + dt).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn step_plant<P: Plant, G: GridSignal>(
+    plant: &P,
+    rk4: bool,
+    t: f64,
+    x: &State,
+    u: f64,
+    d: &mut f64,
+    d_grid: &mut G,
+    dt: f64,
+) -> State {
+    if rk4 {
+        let d_mid = d_grid.next_value();
+        let d_end = d_grid.next_value();
+        let next = rk4_step(plant, t, x, u, [*d, d_mid, d_end], dt);
+        *d = d_end;
+        next
+    } else {
+        let next = euler_step(plant, t, x, u, *d, dt);
+        *d = d_grid.next_value();
+        next
+    }
 }
 
 /// Runs the closed loop from x0 over the horizon, feeding every row to `rec`.
@@ -353,28 +385,13 @@ where
         };
         let out = match law.step(&mut st, &m) {
             Ok(o) => o,
-            Err(e) => {
-                if let StepError::OutsideEnvelope { rho, .. } = e {
-                    rec.exit(&Exit { t, x, rho, d });
-                }
-                let stop = Stop::from_step(e, t);
-                rec.stopped(&stop);
-                return stop;
-            }
+            Err(e) => return refused(rec, e, t, x, d),
         };
         rec.record(&row(t, &x, &out, out.xi, d));
         if k == n {
             break;
         }
-        if rk4 {
-            let d_mid = d_grid.next_value();
-            let d_end = d_grid.next_value();
-            x = rk4_step(plant, t, &x, out.u, [d, d_mid, d_end], dt);
-            d = d_end;
-        } else {
-            x = euler_step(plant, t, &x, out.u, d, dt);
-            d = d_grid.next_value();
-        }
+        x = step_plant(plant, rk4, t, &x, out.u, &mut d, &mut d_grid, dt);
         if !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }

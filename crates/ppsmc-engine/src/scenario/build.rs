@@ -334,13 +334,11 @@ impl Scenario {
 
     /// [`Scenario::simulate`] through the deployed loop (`simulate_deployed_into`),
     /// whatever the stages: with all at their defaults it gives the ideal loop's rows.
-    pub fn simulate_deployed<C: Controller<f64>, R: Recorder>(
-        &self,
-        law: &C,
-        signal: &Signal,
-        x0: State,
-        rec: &mut R,
-    ) -> Stop {
+    pub fn simulate_deployed<C, R>(&self, law: &C, signal: &Signal, x0: State, rec: &mut R) -> Stop
+    where
+        C: Controller<f64>,
+        R: Recorder,
+    {
         let (sim, ppf) = (&self.sim, &self.ppf);
         let dep = self.deploy.deployment(&self.plant);
         let p = &self.plant;
