@@ -200,7 +200,7 @@ pub fn simulate_deployed_into<
         if k == n {
             break;
         }
-        x = step_plant(plant, rk4, t, &x, u, &mut d, &mut d_grid, dt);
+        (x, d) = step_plant(plant, rk4, t, &x, u, d, &mut d_grid, dt);
         if !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }

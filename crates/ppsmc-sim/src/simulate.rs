@@ -306,7 +306,7 @@ fn rk4_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: [f64; 3], dt: f64
 
 /// Ends a run at t where the law refused the sample: tells `rec` the exit sample (the
 /// state x, the law's rho, d) when the state was outside the envelope, then the stop.
-#[inline(never)]
+#[inline(always)]
 pub(crate) fn refused<R: Recorder>(rec: &mut R, e: StepError, t: f64, x: State, d: f64) -> Stop {
     if let StepError::OutsideEnvelope { rho, .. } = e {
         rec.exit(&Exit { t, x, rho, d });
@@ -316,8 +316,9 @@ pub(crate) fn refused<R: Recorder>(rec: &mut R, e: StepError, t: f64, x: State, 
     stop
 }
 
-/// One step of the plant from (t, x) with u held: RK4 reads d(t + dt/2) and d(t + dt)
-/// from the half-step grid, Euler reads nothing more; `d` becomes d(t + dt).
+/// One step of the plant from (t, x) with u held and d = d(t): RK4 reads d(t + dt/2)
+/// and d(t + dt) from the half-step grid, Euler reads d(t + dt); returns the next state
+/// and d(t + dt).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn step_plant<P: Plant, G: GridSignal>(
@@ -326,20 +327,16 @@ pub(crate) fn step_plant<P: Plant, G: GridSignal>(
     t: f64,
     x: &State,
     u: f64,
-    d: &mut f64,
+    d: f64,
     d_grid: &mut G,
     dt: f64,
-) -> State {
+) -> (State, f64) {
     if rk4 {
         let d_mid = d_grid.next_value();
         let d_end = d_grid.next_value();
-        let next = rk4_step(plant, t, x, u, [*d, d_mid, d_end], dt);
-        *d = d_end;
-        next
+        (rk4_step(plant, t, x, u, [d, d_mid, d_end], dt), d_end)
     } else {
-        let next = euler_step(plant, t, x, u, *d, dt);
-        *d = d_grid.next_value();
-        next
+        (euler_step(plant, t, x, u, d, dt), d_grid.next_value())
     }
 }
 
@@ -391,7 +388,7 @@ where
         if k == n {
             break;
         }
-        x = step_plant(plant, rk4, t, &x, out.u, &mut d, &mut d_grid, dt);
+        (x, d) = step_plant(plant, rk4, t, &x, out.u, d, &mut d_grid, dt);
         if !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }
