@@ -13,6 +13,7 @@ pub fn listing(root: &Path) -> String {
     }
     for (title, dir, cmd) in [
         ("Example scenarios", "scenarios/examples", "ppsmc run"),
+        ("Deployed loops", "scenarios/deploy", "ppsmc run"),
         ("Sweeps", "scenarios/sweeps", "ppsmc sweep"),
     ] {
         let files = toml_files(&root.join(dir));
