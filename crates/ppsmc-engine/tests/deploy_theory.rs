@@ -97,38 +97,46 @@ fn the_ts_condition_holds_below_its_bound_and_the_tube_is_crossed_well_above_it(
 
 #[test]
 fn the_mismatch_term_along_a_run_never_exceeds_the_sampled_bound() {
-    // certified-10ms: plant inertia M = 1.2 against the model's 1. The term
+    // certified-{1,2,5,10}ms: plant inertia M = 1.2 against the model's 1. The term
     // (1/M - 1)(f_nom + u) is affine in (e1, e2, u), so the grid's vertices attain its
     // sup over the box of the run's states.
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/deploy/certified-10ms.toml"
-    );
-    let scn = scenario::load(path).unwrap();
-    let def = &scn.controllers[0];
-    let run = scn.run(def, scn.initial[0]).unwrap();
-    let model = scn.deploy.model.as_ref().unwrap();
-    let range = |f: &dyn Fn(&Row) -> f64| {
-        run.trace
-            .rows()
-            .map(|r| f(&r))
-            .fold([f64::INFINITY, f64::NEG_INFINITY], |a, v| {
-                [a[0].min(v), a[1].max(v)]
-            })
-    };
-    let bx = StateBox {
-        x0: range(&|r| r.e1),
-        x1: range(&|r| r.e2),
-    };
-    let u_max = def.spec.u_max.unwrap();
-    let b = mismatch_bound(&scn.plant, model, &bx, u_max, scn.d_max, &[0.0], 9);
-    assert_eq!(b.method, "sampled");
-    assert!(b.d_eff > scn.d_max && b.sup_mismatch > 0.5, "{b:?}");
-    let mut worst: f64 = 0.0;
-    for r in run.trace.rows() {
-        worst = worst.max(mismatch_at(&scn.plant, model, r.t, &[r.e1, r.e2], r.u));
+    for ms in [1, 2, 5, 10] {
+        let path = format!(
+            "{}/../../scenarios/deploy/certified-{ms}ms.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let scn = scenario::load(&path).unwrap();
+        let def = &scn.controllers[0];
+        let run = scn.run(def, scn.initial[0]).unwrap();
+        let model = scn.deploy.model.as_ref().unwrap();
+        let range = |f: &dyn Fn(&Row) -> f64| {
+            run.trace
+                .rows()
+                .map(|r| f(&r))
+                .fold([f64::INFINITY, f64::NEG_INFINITY], |a, v| {
+                    [a[0].min(v), a[1].max(v)]
+                })
+        };
+        let bx = StateBox {
+            x0: range(&|r| r.e1),
+            x1: range(&|r| r.e2),
+        };
+        let u_max = def.spec.u_max.unwrap();
+        let b = mismatch_bound(&scn.plant, model, &bx, u_max, scn.d_max, &[0.0], 9);
+        assert_eq!(b.method, "sampled");
+        assert!(
+            b.d_eff > scn.d_max && b.sup_mismatch > 0.5,
+            "{ms} ms: {b:?}"
+        );
+        let mut worst: f64 = 0.0;
+        for r in run.trace.rows() {
+            worst = worst.max(mismatch_at(&scn.plant, model, r.t, &[r.e1, r.e2], r.u));
+        }
+        assert!(
+            worst <= b.sup_mismatch * (1.0 + 1e-12),
+            "{ms} ms: {worst} > {b:?}"
+        );
+        assert!(worst > 0.3 * b.sup_mismatch, "{ms} ms: {worst} vs {b:?}");
+        println!("{ms} ms: {b:?}; along the run: {worst}");
     }
-    assert!(worst <= b.sup_mismatch * (1.0 + 1e-12), "{worst} > {b:?}");
-    assert!(worst > 0.3 * b.sup_mismatch, "{worst} vs {b:?}");
-    println!("{b:?}; along the run: {worst}");
 }
