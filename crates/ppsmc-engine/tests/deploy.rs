@@ -204,3 +204,59 @@ fn sampling_holds_the_command_and_a_zero_reference_expression_is_regulation() {
     let b = zero.run(&zero.controllers[0], zero.initial[0]).unwrap();
     assert_eq!(a.metrics, b.metrics);
 }
+
+fn mc_sweep(base: &str, draw: &str) -> Result<ppsmc_engine::sweep::Sweep, scenario::ScenarioError> {
+    let base = repo().join(base);
+    let text = format!(
+        "base = {:?}\ncontroller = {:?}\n[monte_carlo]\nruns = 6\nseed = 3\nplant.params.M = {draw}\n",
+        base.display().to_string(),
+        if base.to_string_lossy().contains("certified") {
+            "certified"
+        } else {
+            "barrier"
+        },
+    );
+    ppsmc_engine::sweep::Sweep::from_text(&text, "mc.toml", None, "mc")
+}
+
+#[test]
+fn monte_carlo_draws_plant_parameters_while_the_controller_keeps_its_model() {
+    let sw = mc_sweep("scenarios/deploy/certified-10ms.toml", "[0.8, 1.5]").unwrap();
+    let mut seen = Vec::new();
+    for i in 0..6 {
+        let rec = sw.run_one(i, None).unwrap();
+        assert_eq!(rec.params.len(), 1);
+        let m = rec.params[0];
+        assert!((0.8..=1.5).contains(&m), "{m}");
+        assert_eq!(sw.run_one(i, None).unwrap(), rec, "run {i} replays");
+        seen.push(m);
+    }
+    seen.dedup();
+    assert_eq!(seen.len(), 6);
+    // The pendulum has no [model]: a drawn M equal to the nominal one leaves the plant
+    // as the controller's model, so the run is the nominal run.
+    let sw = mc_sweep("scenarios/examples/pendulum.toml", "1.0").unwrap();
+    let rec = sw.run_one(0, None).unwrap();
+    let scn = load(&repo().join("scenarios/examples/pendulum.toml"));
+    let nominal = scn
+        .run(scn.controller("barrier").unwrap(), scn.initial[0])
+        .unwrap();
+    assert_eq!(rec.params, vec![1.0]);
+    assert_eq!(rec.j_peak, nominal.metrics.j_peak);
+    assert_eq!(rec.iae, nominal.metrics.iae);
+    // A name the plant does not have, and a built-in plant, are refused with the key.
+    let e = mc_sweep("scenarios/examples/van-der-pol.toml", "[1, 2]").err();
+    let e = e.expect("van-der-pol has no parameter M");
+    assert_eq!(e.key.as_deref(), Some("monte_carlo.plant.params.M"), "{e}");
+    assert!(e.message.contains("no parameter `M`"), "{e}");
+    let e = ppsmc_engine::sweep::Sweep::from_text(
+        "base = \"paper-second-order\"\ncontroller = \"non_ppf\"\n[monte_carlo]\nruns = 2\nplant.params.M = [1, 2]\n",
+        "mc.toml",
+        None,
+        "mc",
+    )
+    .err()
+    .unwrap();
+    assert_eq!(e.key.as_deref(), Some("monte_carlo.plant.params.M"), "{e}");
+    assert!(e.message.contains("expression plants"), "{e}");
+}

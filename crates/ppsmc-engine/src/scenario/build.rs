@@ -71,6 +71,8 @@ pub struct Scenario {
     pub controllers: Vec<ControllerDef>,
     /// The deployed-loop stages (ideal by default).
     pub deploy: super::deploy::DeploySetup,
+    /// The plant as written (Monte Carlo draws of its parameters rebuild it).
+    pub plant_spec: PlantSpec,
 }
 
 /// The key path, relative to its table, of the scenario key that sets `param`: the
@@ -264,6 +266,7 @@ impl Scenario {
             sim,
             controllers,
             deploy,
+            plant_spec: file.plant,
         })
     }
 
@@ -329,22 +332,6 @@ impl Scenario {
             BuiltPlant::Oscillator(p) => simulate_signal_into(p, law, signal, x0, sim, rec),
             BuiltPlant::Integrator(p) => simulate_signal_into(p, law, signal, x0, sim, rec),
             BuiltPlant::Expr(p) => simulate_signal_into(p.as_ref(), law, signal, x0, sim, rec),
-        }
-    }
-
-    /// [`Scenario::simulate`] through the deployed loop (`simulate_deployed_into`),
-    /// whatever the stages: with all at their defaults it gives the ideal loop's rows.
-    pub fn simulate_deployed<C, R>(&self, law: &C, signal: &Signal, x0: State, rec: &mut R) -> Stop
-    where
-        C: Controller<f64>,
-        R: Recorder,
-    {
-        let (sim, ppf) = (&self.sim, &self.ppf);
-        let dep = self.deploy.deployment(&self.plant);
-        let p = &self.plant;
-        match signal.as_sine() {
-            Some(s) => simulate_deployed_into(p, &dep, law, ppf, &s, x0, sim, rec),
-            None => simulate_deployed_into(p, &dep, law, ppf, signal, x0, sim, rec),
         }
     }
 

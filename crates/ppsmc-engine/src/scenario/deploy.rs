@@ -4,7 +4,7 @@
 //! (`simulate_into`) unchanged. Semantics: `docs/deployment.md`.
 
 use super::PlantSpec;
-use super::build::{BuiltPlant, build_plant_in};
+use super::build::{BuiltPlant, Scenario, build_plant_in};
 use super::expr::ExprReference;
 use indexmap::IndexMap;
 use ppsmc_core::prelude::*;
@@ -472,4 +472,64 @@ fn reference(spec: &ReferenceSpec) -> Result<BuiltReference, KeyErr> {
             return Ok(BuiltReference::Expr(Box::new(e)));
         }
     }))
+}
+
+impl Scenario {
+    /// [`Scenario::simulate`] through the deployed loop (`simulate_deployed_into`),
+    /// whatever the stages: with all at their defaults it gives the ideal loop's rows.
+    pub fn simulate_deployed<C, R>(&self, law: &C, signal: &Signal, x0: State, rec: &mut R) -> Stop
+    where
+        C: Controller<f64>,
+        R: Recorder,
+    {
+        self.simulate_deployed_on(&self.plant, law, signal, x0, rec)
+    }
+
+    /// The deployed loop on `plant` (e.g. one with drawn parameters) while the
+    /// controller keeps this scenario's model (`[model]`, else the scenario's own plant).
+    pub fn simulate_deployed_on<C, R>(
+        &self,
+        plant: &BuiltPlant,
+        law: &C,
+        signal: &Signal,
+        x0: State,
+        rec: &mut R,
+    ) -> Stop
+    where
+        C: Controller<f64>,
+        R: Recorder,
+    {
+        let (sim, ppf) = (&self.sim, &self.ppf);
+        let dep = self.deploy.deployment(&self.plant);
+        match signal.as_sine() {
+            Some(s) => simulate_deployed_into(plant, &dep, law, ppf, &s, x0, sim, rec),
+            None => simulate_deployed_into(plant, &dep, law, ppf, signal, x0, sim, rec),
+        }
+    }
+
+    /// This scenario's plant with the parameters `params` (name, value) replaced: only
+    /// expression plants have named parameters; an unknown name is an error.
+    pub fn plant_with(&self, params: &[(String, f64)]) -> Result<BuiltPlant, String> {
+        let mut spec = self.plant_spec.clone();
+        let table = match &mut spec {
+            PlantSpec::FirstOrder { params, .. } | PlantSpec::SecondOrder { params, .. } => params,
+            PlantSpec::Integrator | PlantSpec::Oscillator { .. } => {
+                return Err(
+                    "only expression plants (first_order, second_order) have named parameters"
+                        .into(),
+                );
+            }
+        };
+        for (name, v) in params {
+            match table.get_mut(name) {
+                Some(slot) => *slot = *v,
+                None => {
+                    return Err(format!(
+                        "the plant has no parameter `{name}` in [plant.params]"
+                    ));
+                }
+            }
+        }
+        build_plant_in(&spec, "plant").map_err(|(k, m)| format!("{k}: {m}"))
+    }
 }

@@ -48,6 +48,20 @@ pub struct McSpec {
     /// Random initial state (default: the base's first initial condition).
     #[serde(default)]
     pub initial: Option<McInitial>,
+    /// Random plant parameters (parametric uncertainty; docs/deployment.md):
+    /// `plant.params.NAME = [lo, hi]` or a number, for expression plants. The
+    /// controller keeps its model (`[model]`, else the base's plant).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<McPlant>,
+}
+
+/// The plant parameters drawn per Monte Carlo run.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct McPlant {
+    /// Parameter name (a key of the base's `[plant.params]`) -> draw, drawn in this
+    /// order after the disturbance and the initial state.
+    pub params: IndexMap<String, Draw>,
 }
 
 /// The random disturbance of a Monte Carlo run.

@@ -406,6 +406,28 @@ fn check_mc(
             check_draw(ctx, &parts, e2, |_| true, "finite")?;
         }
     }
+    if let Some(pl) = &mc.plant {
+        check_plant_draws(ctx, pl, scn, at)?;
+    }
+    Ok(())
+}
+
+/// `[monte_carlo.plant.params]`: finite ranges of parameters the base's expression plant
+/// has, with which the plant builds at both ends.
+fn check_plant_draws(
+    ctx: &Ctx<'_>,
+    pl: &super::file::McPlant,
+    scn: &Scenario,
+    at: &At,
+) -> Result<(), ScenarioError> {
+    for (name, draw) in &pl.params {
+        let parts = ["monte_carlo", "plant", "params", name.as_str()];
+        check_draw(ctx, &parts, *draw, |_| true, "finite")?;
+        for v in draw.range() {
+            scn.plant_with(&[(name.clone(), v)])
+                .map_err(|e| ctx.err(&parts, at.say(e)))?;
+        }
+    }
     Ok(())
 }
 

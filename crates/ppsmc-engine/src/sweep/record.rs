@@ -98,6 +98,9 @@ pub struct Record {
     pub stop: StopCode,
     /// When it ended early.
     pub stop_t: Option<f64>,
+    /// The plant parameters drawn (`[monte_carlo.plant.params]`, in its order; empty
+    /// without).
+    pub params: Vec<f64>,
 }
 
 impl Record {
@@ -131,6 +134,7 @@ impl Record {
             first_violation: None,
             stop: StopCode::InfeasibleInitial,
             stop_t: None,
+            params: Vec::new(),
         }
     }
 

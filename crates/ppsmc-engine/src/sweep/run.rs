@@ -231,14 +231,25 @@ impl Sweep {
             .points
             .get(g as usize)
             .ok_or_else(|| Error::Failed(format!("run {i} is out of range")))?;
-        let (x0, dist, seed) = match &m.monte_carlo {
+        let (x0, dist, seed, params) = match &m.monte_carlo {
             Some(mc) => draw_run(mc, p, r),
-            None => (p.x0, None, None),
+            None => (p.x0, None, None, Vec::new()),
         };
         if !p.scn.feasible(&x0) {
             // Outside the envelope at t = 0: reported, not simulated (module docs).
-            return Ok(Record::infeasible(i, g, r, seed, dist, x0));
+            let mut rec = Record::infeasible(i, g, r, seed, dist, x0);
+            rec.params = params.iter().map(|(_, v)| *v).collect();
+            return Ok(rec);
         }
+        let drawn = if params.is_empty() {
+            None
+        } else {
+            Some(p.scn.plant_with(&params).map_err(|e| {
+                Error::Failed(format!(
+                    "building the plant with the drawn parameters of run {i}: {e}"
+                ))
+            })?)
+        };
         let law = p
             .scn
             .law(&p.def.spec, x0)
@@ -252,9 +263,14 @@ impl Sweep {
             None => &p.scn.disturbance,
         };
         let mut acc = MetricsAcc::new(p.def.spec.gain.eps);
-        let stop = match trace {
-            Some(t) => p.scn.simulate(&law, signal, x0, &mut (&mut acc, t)),
-            None => p.scn.simulate(&law, signal, x0, &mut acc),
+        let stop = match (trace, &drawn) {
+            (Some(t), None) => p.scn.simulate(&law, signal, x0, &mut (&mut acc, t)),
+            (None, None) => p.scn.simulate(&law, signal, x0, &mut acc),
+            (Some(t), Some(pl)) => {
+                p.scn
+                    .simulate_deployed_on(pl, &law, signal, x0, &mut (&mut acc, t))
+            }
+            (None, Some(pl)) => p.scn.simulate_deployed_on(pl, &law, signal, x0, &mut acc),
         };
         let mt = acc.finish();
         let (stop, stop_t) = StopCode::of(&stop);
@@ -278,13 +294,26 @@ impl Sweep {
             first_violation: mt.violation_intervals.first().map(|iv| iv[0]),
             stop,
             stop_t,
+            params: params.iter().map(|(_, v)| *v).collect(),
         })
     }
 }
 
 /// The Monte Carlo draws of draw `r` at grid point `p`: the initial state, the
 /// disturbance and the seed (module docs of [`crate::montecarlo`]).
-fn draw_run(mc: &McSpec, p: &Point, r: u64) -> (State, Option<DisturbanceDraw>, Option<u64>) {
+/// The plant parameters (name, value) are drawn last, so that adding them leaves the
+/// other draws of a run unchanged.
+#[allow(clippy::type_complexity)]
+fn draw_run(
+    mc: &McSpec,
+    p: &Point,
+    r: u64,
+) -> (
+    State,
+    Option<DisturbanceDraw>,
+    Option<u64>,
+    Vec<(String, f64)>,
+) {
     let mut d = Sampler::new(mc.seed).run(r);
     let d_max = p.scn.d_max;
     let dist = match mc.disturbance {
@@ -316,7 +345,13 @@ fn draw_run(mc: &McSpec, p: &Point, r: u64) -> (State, Option<DisturbanceDraw>, 
             x0[1] = d.draw(e2);
         }
     }
-    (x0, dist, Some(d.seed()))
+    let params = mc.plant.as_ref().map_or_else(Vec::new, |pl| {
+        pl.params
+            .iter()
+            .map(|(name, draw)| (name.clone(), d.draw(*draw)))
+            .collect()
+    });
+    (x0, dist, Some(d.seed()), params)
 }
 
 #[cfg(test)]

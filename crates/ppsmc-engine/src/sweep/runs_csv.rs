@@ -71,8 +71,24 @@ pub(super) fn header(m: &Manifest) -> Vec<String> {
         DistCols::Random => cols.extend(["d_bound", "d_tau", "d_seed"].map(String::from)),
         DistCols::None => {}
     }
+    cols.extend(param_cols(m));
     cols.extend(METRIC_COLS.map(String::from));
     cols
+}
+
+/// The columns of the drawn plant parameters, `plant.params.NAME` (none without
+/// `[monte_carlo.plant.params]`).
+fn param_cols(m: &Manifest) -> Vec<String> {
+    m.monte_carlo
+        .as_ref()
+        .and_then(|mc| mc.plant.as_ref())
+        .map(|pl| {
+            pl.params
+                .keys()
+                .map(|k| format!("plant.params.{k}"))
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// The cells of run `r`'s row.
@@ -98,6 +114,7 @@ pub(super) fn cells(m: &Manifest, r: &Record) -> Vec<String> {
         (DistCols::None, _) => {}
         _ => c.extend(["", "", ""].map(String::from)),
     }
+    c.extend(r.params.iter().map(|v| num(*v)));
     c.extend(
         [
             r.x0[0], r.x0[1], r.j_u, r.j_peak, r.j_viol, r.iae, r.ise, r.peak_u,
@@ -281,9 +298,14 @@ pub(super) fn parse_row(m: &Manifest, row: &csv::StringRecord) -> Result<Record,
         }),
         DistCols::None => None,
     };
+    let params = param_cols(m)
+        .iter()
+        .map(|k| c.flt(k))
+        .collect::<Result<Vec<f64>, String>>()?;
     let x0 = [c.flt("e1_0")?, c.flt("e2_0")?];
     // The run's parameters, then its cells in order.
     let mut rec = Record::infeasible(index, grid, mc, seed, dist, x0);
+    rec.params = params;
     rec.j_u = c.flt("J_u")?;
     rec.j_peak = c.flt("J_peak")?;
     rec.j_viol = c.flt("J_viol")?;
