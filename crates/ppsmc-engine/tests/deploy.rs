@@ -260,3 +260,26 @@ fn monte_carlo_draws_plant_parameters_while_the_controller_keeps_its_model() {
     assert_eq!(e.key.as_deref(), Some("monte_carlo.plant.params.M"), "{e}");
     assert!(e.message.contains("expression plants"), "{e}");
 }
+
+#[test]
+fn a_first_order_plant_tracks_with_r_prime_in_the_cancellation() {
+    // x' = u + d tracking r = 0.5 sin(2 t): the law gets f = -r', so e' obeys the
+    // regulation problem's dynamics up to the hold of r' over a step (O(dt)).
+    let text = scenario::builtin("paper-first-order").unwrap();
+    let reg = Scenario::from_text(text, "reg").unwrap();
+    let trk = Scenario::from_text(
+        &format!("{text}\n[reference]\nkind = \"sine\"\namplitude = 0.5\nomega = 2.0\n"),
+        "trk",
+    )
+    .unwrap();
+    let x0 = *reg.initial.iter().find(|x| reg.feasible(x)).unwrap();
+    let def = &reg.controllers[0];
+    let a = reg.run(def, x0).unwrap().metrics;
+    let b = trk
+        .run(trk.controller(&def.key).unwrap(), x0)
+        .unwrap()
+        .metrics;
+    for (p, q, what) in [(a.j_peak, b.j_peak, "J_peak"), (a.iae, b.iae, "IAE")] {
+        assert!((p - q).abs() <= 1e-3 * p.abs(), "{what}: {p} vs {q}");
+    }
+}
