@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod api;
+pub mod deploy_theory;
 pub mod error;
 pub mod montecarlo;
 pub mod output;

@@ -202,7 +202,7 @@ impl Stop {
             }
         }
     }
-    fn from_step(e: StepError, t: f64) -> Self {
+    pub(crate) fn from_step(e: StepError, t: f64) -> Self {
         match e {
             StepError::OutsideEnvelope { ratio, .. } => Stop::EnvelopeLeft { t, ratio },
             StepError::InputGainTooSmall { g } => Stop::InputGainTooSmall { t, g },
@@ -253,7 +253,7 @@ fn measure<P: Plant>(plant: &P, t: f64, x: &State) -> Measurement<f64> {
 }
 
 #[inline]
-fn finite2(x: &State) -> bool {
+pub(crate) fn finite2(x: &State) -> bool {
     x[0].is_finite() && x[1].is_finite()
 }
 
@@ -317,6 +317,42 @@ fn rk4_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: [f64; 3], dt: f64
     ]
 }
 
+/// Ends a run at t where the law refused the sample: tells `rec` the exit sample (the
+/// state x, the law's rho, d) when the state was outside the envelope, then the stop.
+#[inline(always)]
+pub(crate) fn refused<R: Recorder>(rec: &mut R, e: StepError, t: f64, x: State, d: f64) -> Stop {
+    if let StepError::OutsideEnvelope { rho, .. } = e {
+        rec.exit(&Exit { t, x, rho, d });
+    }
+    let stop = Stop::from_step(e, t);
+    rec.stopped(&stop);
+    stop
+}
+
+/// One step of the plant from (t, x) with u held and d = d(t): RK4 reads d(t + dt/2)
+/// and d(t + dt) from the half-step grid, Euler reads d(t + dt); returns the next state
+/// and d(t + dt).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn step_plant<P: Plant, G: GridSignal>(
+    plant: &P,
+    rk4: bool,
+    t: f64,
+    x: &State,
+    u: f64,
+    d: f64,
+    d_grid: &mut G,
+    dt: f64,
+) -> (State, f64) {
+    if rk4 {
+        let d_mid = d_grid.next_value();
+        let d_end = d_grid.next_value();
+        (rk4_step(plant, t, x, u, [d, d_mid, d_end], dt), d_end)
+    } else {
+        (euler_step(plant, t, x, u, d, dt), d_grid.next_value())
+    }
+}
+
 /// Runs the closed loop from x0 over the horizon, feeding every row to `rec`.
 /// Returns why the run ended; no non-finite value is ever recorded.
 pub fn simulate_into<P, C, D, R>(
@@ -351,28 +387,13 @@ where
         let t = k as f64 * dt;
         let out = match law.step(&mut st, &measure(plant, t, &x)) {
             Ok(o) => o,
-            Err(e) => {
-                if let StepError::OutsideEnvelope { rho, .. } = e {
-                    rec.exit(&Exit { t, x, rho, d });
-                }
-                let stop = Stop::from_step(e, t);
-                rec.stopped(&stop);
-                return stop;
-            }
+            Err(e) => return refused(rec, e, t, x, d),
         };
         rec.record(&row(t, &x, &out, out.xi, d));
         if k == n {
             break;
         }
-        if rk4 {
-            let d_mid = d_grid.next_value();
-            let d_end = d_grid.next_value();
-            x = rk4_step(plant, t, &x, out.u, [d, d_mid, d_end], dt);
-            d = d_end;
-        } else {
-            x = euler_step(plant, t, &x, out.u, d, dt);
-            d = d_grid.next_value();
-        }
+        (x, d) = step_plant(plant, rk4, t, &x, out.u, d, &mut d_grid, dt);
         if !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }

@@ -441,17 +441,15 @@ fn tuned_file(
                 .unwrap_or("no actuator limit".into())
         ),
         allow_infeasible_initial: false,
-        labels: src.labels.clone(),
-        plant: src.plant.clone(),
         initial: scn
             .initial
             .iter()
             .filter(|x| scn.feasible(x))
             .map(|x| x0_vec(scn, x))
             .collect(),
-        disturbance: src.disturbance.clone(),
-        ppf: src.ppf,
-        sim: src.sim,
         controllers,
+        // The rest as in the source: plant, disturbance, PPF, horizon, labels and the
+        // deployed-loop tables.
+        ..src.clone()
     }
 }
