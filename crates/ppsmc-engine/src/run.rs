@@ -33,6 +33,19 @@ pub struct RunMetrics {
     pub table: TableMetrics,
     /// First time with |s| <= eps, s.
     pub reaching_time: Option<f64>,
+    /// Whether the run left the envelope (some |e1| >= rho, or it stopped there).
+    pub exited: bool,
+    /// First time with |e1| >= rho (the exit time of a run stopped at the envelope), s.
+    pub left_envelope_at: Option<f64>,
+    /// Total time with |e1| > rho, s.
+    pub time_outside: f64,
+    /// The time the metrics cover, s: the horizon, or t_stop for a run that stopped
+    /// early (every metric covers 0..t_stop).
+    pub duration: f64,
+    /// Rise time, settling times, overshoot, peak time, steady-state error of the
+    /// response y = e1(0) - e1 with yfinal its last sample ([`ppsmc_sim::step`]).
+    #[serde(flatten)]
+    pub step: StepInfo,
     /// Why the run ended.
     pub stop: Stop,
     /// The same, in words.
@@ -209,6 +222,11 @@ pub fn run_scenario(scn: &Scenario) -> Result<RunOutput> {
                     k0: scn.k0(&def.spec, *x0),
                     table: TableMetrics::from(m),
                     reaching_time: m.reaching_time,
+                    exited: m.exited,
+                    left_envelope_at: m.left_envelope_at,
+                    time_outside: m.time_outside,
+                    duration: m.duration,
+                    step: step_info(&r.trace, scn.ppf.rho_inf()),
                     stop: r.stop,
                     stop_description: describe_stop(scn, &r.stop),
                 },

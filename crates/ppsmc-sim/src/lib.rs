@@ -21,6 +21,7 @@ pub mod disturbance;
 pub mod metrics;
 pub mod plant;
 pub mod simulate;
+pub mod step;
 pub mod trace;
 
 /// The items most runs need.
@@ -32,5 +33,6 @@ pub mod prelude {
         Integrator, SimConfig, SimError, SimResult, Stop, simulate, simulate_into,
         simulate_signal_into, simulate_xi_clamped,
     };
+    pub use crate::step::{OnlineStep, StepAcc, StepInfo, step_info};
     pub use crate::trace::{Discard, Exit, Recorder, Row, Trace};
 }

@@ -3,6 +3,16 @@
 //!
 //! All integrals use the trapezoid rule on the simulation grid:
 //! int_0^T y dt ~= sum_k (t_{k+1} - t_k) (y_k + y_{k+1}) / 2.
+//!
+//! A run that stops early (the envelope left by a law that needs xi, a non-finite value,
+//! |g| too small) ends at t_stop: every metric covers 0..t_stop only (`duration` says
+//! how long), which is why [`Metrics::exited`], [`Metrics::left_envelope_at`] and
+//! [`Metrics::time_outside`] are reported beside J_viol: a run that leaves the envelope
+//! and stops at once has a tiny J_viol.
+//!
+//! The envelope is the open set |e1| < rho (the initial state must be in it, and the
+//! laws that need xi stop on or outside it). The step-response metrics (rise and
+//! settling times, overshoot, ...) are in [`crate::step`].
 
 use crate::trace::{Exit, Recorder, Row, Trace};
 use ppsmc_core::gain::Region;
@@ -40,16 +50,27 @@ pub struct Metrics {
     pub chattering: f64,
     /// Fraction of steps with a saturated command.
     pub saturated_fraction: f64,
-    /// The duration covered by the rows, s.
+    /// The duration covered by the rows, s (t_stop for a run that stopped early: every
+    /// metric covers 0..t_stop).
     pub duration: f64,
+    /// Whether the run left the envelope: some sample had |e1| >= rho (the exit sample of
+    /// a run stopped at the envelope is one), or the run stopped at the envelope.
+    pub exited: bool,
+    /// The first grid time with |e1| >= rho (the exit time of a run stopped at the
+    /// envelope), s; `None` if the run never left the envelope.
+    pub left_envelope_at: Option<f64>,
+    /// Total time with |e1| > rho, s: the measure of {t : v(t) > 0} for v = |e1| - rho
+    /// interpolated linearly between grid points (a step with v > 0 at both ends counts
+    /// whole, one with a sign change the fraction h v+ / (v+ - v-)).
+    pub time_outside: f64,
 }
 
 /// Online accumulator of [`Metrics`]; feed it rows in time order.
 #[derive(Debug, Clone)]
 pub struct MetricsAcc {
     eps: f64,
-    /// The previous row's (t, |e1|, e1^2, u, max(0, |e1| - rho)).
-    prev: Option<[f64; 5]>,
+    /// The previous row's (t, |e1|, e1^2, u, max(0, |e1| - rho), |e1| - rho).
+    prev: Option<[f64; 6]>,
     first_t: f64,
     m: Metrics,
     tv: f64,
@@ -105,6 +126,10 @@ impl Recorder for MetricsAcc {
         self.n += 1;
         self.n_sat += u64::from(r.saturated);
         self.last_saturated = r.saturated;
+        if a >= r.rho && !m.exited {
+            m.exited = true;
+            m.left_envelope_at = Some(r.t);
+        }
         if a > r.rho {
             match &mut self.open_violation {
                 Some(iv) => iv[1] = r.t,
@@ -114,10 +139,11 @@ impl Recorder for MetricsAcc {
             m.violation_intervals.push(iv);
         }
         let sq = r.e1 * r.e1;
-        let ex = (a - r.rho).max(0.0);
+        let v = a - r.rho;
+        let ex = v.max(0.0);
         match self.prev {
             None => self.first_t = r.t,
-            Some([pt, pa, psq, pu, pex]) => {
+            Some([pt, pa, psq, pu, pex, pv]) => {
                 let h = 0.5 * (r.t - pt);
                 m.j_u += h * (pu * pu + r.u * r.u);
                 m.iae += h * (pa + a);
@@ -125,16 +151,17 @@ impl Recorder for MetricsAcc {
                 m.j_viol += h * (pex + ex);
                 self.tv += (r.u - pu).abs();
                 m.duration = r.t - self.first_t;
+                m.time_outside += time_positive(r.t - pt, pv, v);
             }
         }
-        self.prev = Some([r.t, a, sq, r.u, ex]);
+        self.prev = Some([r.t, a, sq, r.u, ex, v]);
     }
     /// The exit sample with the last applied command held (see [`Exit::row`]); its s is
     /// not known, and does not count for the reaching time. Out of line: it runs once,
     /// and a second inlined copy of `record` would weigh on the hot loop's code.
     #[inline(never)]
     fn exit(&mut self, exit: &Exit) {
-        let Some([_, _, _, u, _]) = self.prev else {
+        let Some([_, _, _, u, _, _]) = self.prev else {
             return;
         };
         self.record(&Row {
@@ -153,9 +180,25 @@ impl Recorder for MetricsAcc {
         });
     }
     fn stopped(&mut self, stop: &crate::simulate::Stop) {
-        if let crate::simulate::Stop::EnvelopeLeft { ratio, .. } = stop {
+        if let crate::simulate::Stop::EnvelopeLeft { t, ratio } = stop {
             self.m.j_peak = self.m.j_peak.max(*ratio);
+            if !self.m.exited {
+                self.m.exited = true;
+                self.m.left_envelope_at = Some(*t);
+            }
         }
+    }
+}
+
+/// The time in a step of length `h` during which the linear interpolation of v from
+/// `v0` to `v1` is > 0.
+#[inline]
+fn time_positive(h: f64, v0: f64, v1: f64) -> f64 {
+    match (v0 > 0.0, v1 > 0.0) {
+        (true, true) => h,
+        (false, false) => 0.0,
+        (true, false) => h * v0 / (v0 - v1),
+        (false, true) => h * v1 / (v1 - v0),
     }
 }
 

@@ -92,7 +92,10 @@ sample with the last command held).
 ## Metrics (`metrics.json`, `runs.csv`, tables)
 
 All integrals use the trapezoid rule on the simulation grid. A run that stops early
-(`stop` is not `horizon`) has metrics of the part before the stop.
+(`stop` is not `horizon`) has metrics of the part before the stop: every metric covers
+0..t_stop (`duration`), so a run that leaves the envelope and stops at once has a tiny
+J_viol; `exited`, `left_envelope_at` and `time_outside` say so. The envelope is the
+open set |e1| < rho.
 
 | key | definition |
 |---|---|
@@ -107,6 +110,29 @@ All integrals use the trapezoid rule on the simulation grid. A run that stops ea
 | `chattering` | total variation of u divided by the run's duration (units of u per s) |
 | `saturated_fraction` | fraction of steps with a saturated command |
 | `stop` | `horizon`, `envelope_left`, `non_finite` or `input_gain_too_small`, with the time `t` |
+| `duration` | the time the metrics cover, s: the horizon, or t_stop for a run that stopped early (metrics.json) |
+| `exited` | whether the run left the envelope: some sample with |e1| >= rho, or it stopped at the envelope (runs.csv: 1 or 0) |
+| `left_envelope_at` | first grid time with |e1| >= rho (the exit time of a run stopped at the envelope), s; null if never |
+| `time_outside` | total time with |e1| > rho, s, with v = |e1| - rho linear between grid points |
+
+### Step-response metrics
+
+The definitions of python-control's `step_info` (RiseTimeLimits = (0.1, 0.9),
+SettlingTimeThreshold = 0.02; grid times, no interpolation), applied to the response
+y(t) = e1(0) - e1(t) (y(0) = 0) with the final value yfinal = y at the last sample (t_end,
+or t_stop for a run that stopped early), as `step_info(y, t)` takes it by default. With
+yfinal = 0 the metrics relative to yfinal are null. Sweeps keep no trace and need
+yfinal before the end for `rise_time` and `settling_time`: `runs.csv` and
+`summary.json` have the other four only (computed online, identical to `run`'s).
+
+| key | definition |
+|---|---|
+| `rise_time` | t(first y >= 0.9 yfinal) - t(first y >= 0.1 yfinal) (for yfinal > 0; mirrored for yfinal < 0), s (metrics.json only) |
+| `settling_time` | the grid time after the last sample with |y/yfinal - 1| >= 2 %, s (metrics.json only) |
+| `overshoot` | 100 (max sign(yfinal) y - |yfinal|) / |yfinal| when positive, else 0, % |
+| `peak_time` | the first grid time of max |y|, s |
+| `settling_time_rho_inf` | the grid time after the last sample with |e1| >= rho_inf (into the final envelope, a band around 0); null if the last sample is outside |
+| `steady_state_error` | e1 at the last sample (= e1(0) - yfinal) |
 ";
 
 fn section(

@@ -147,7 +147,13 @@ fn stop_cell(stop: &Stop) -> String {
     }
 }
 
-/// Prints the comparison table.
+/// An optional table cell: [`fmt3`] or `-`.
+fn opt3(v: Option<f64>) -> String {
+    v.map(fmt3).unwrap_or_else(|| "-".into())
+}
+
+/// Prints the comparison table, then the step-response table, with a footnote when a
+/// run stopped early (its metrics cover 0..t_stop).
 pub fn print_table(file: &MetricsFile) {
     let w = file
         .controllers
@@ -158,12 +164,12 @@ pub fn print_table(file: &MetricsFile) {
         .max(10);
     println!("\nScenario `{}`", file.scenario);
     println!(
-        "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  stop",
-        "controller", "J_u", "J_peak", "J_viol", "IAE", "ISE", "peak|u|"
+        "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  stop",
+        "controller", "J_u", "J_peak", "J_viol", "IAE", "ISE", "peak|u|", "left at", "t_outside"
     );
     for (k, m) in &file.controllers {
         println!(
-            "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  {}",
+            "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  {}{}",
             k,
             fmt3(m.table.j_u),
             fmt3(m.table.j_peak),
@@ -171,7 +177,39 @@ pub fn print_table(file: &MetricsFile) {
             fmt3(m.table.iae),
             fmt3(m.table.ise),
             fmt3(m.table.peak_u),
-            stop_cell(&m.stop)
+            opt3(m.left_envelope_at),
+            fmt3(m.time_outside),
+            stop_cell(&m.stop),
+            if m.stop.completed() { "" } else { " *" }
+        );
+    }
+    println!(
+        "\n  Step response of y = e1(0) - e1 with yfinal = y at the last sample, as python-control's step_info"
+    );
+    println!(
+        "  (rise 10..90 %, settling to 2 % of yfinal; settle rho: |e1| < rho_inf from then on; e_ss = e1 at the last sample)"
+    );
+    println!(
+        "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+        "controller", "rise", "settle 2%", "settle rho", "overshoot%", "peak t", "e_ss"
+    );
+    for (k, m) in &file.controllers {
+        let st = &m.step;
+        println!(
+            "  {:<w$} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}{}",
+            k,
+            opt3(st.rise_time),
+            opt3(st.settling_time),
+            opt3(st.online.settling_time_rho_inf),
+            opt3(st.online.overshoot),
+            opt3(st.online.peak_time),
+            opt3(st.online.steady_state_error),
+            if m.stop.completed() { "" } else { " *" }
+        );
+    }
+    if file.controllers.values().any(|m| !m.stop.completed()) {
+        println!(
+            "  * stopped early: the run's metrics (both tables) cover 0..t_stop only; `left at` and `t_outside` say when it left the envelope and for how long it was outside (times in s)"
         );
     }
 }

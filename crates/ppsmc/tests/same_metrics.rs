@@ -100,6 +100,12 @@ fn same_metrics(scenario: &str) {
     assert_eq!(run["stop"]["reason"], "envelope_left", "{run}");
     assert!(num(run, "J_viol") > 0.0, "the exit sample counts: {run}");
     assert!(num(run, "J_peak") > 1.0, "{run}");
+    // The stop is a first-class metric: exited, when, and for how long outside.
+    assert_eq!(run["exited"], true, "{run}");
+    let t_stop = num(&run["stop"], "t");
+    assert_eq!(num(run, "left_envelope_at"), t_stop, "{run}");
+    assert_eq!(num(run, "duration"), t_stop, "{run}");
+    assert!(num(run, "time_outside") > 0.0, "{run}");
 
     let o = bin()
         .arg("check")
@@ -125,10 +131,26 @@ fn same_metrics(scenario: &str) {
     succeeded(&o);
     let row = first_row(&sw.join("runs.csv"));
     assert_eq!(row["stop"], "envelope_left");
-    for key in ["J_u", "J_peak", "J_viol", "IAE", "ISE", "peak_u"] {
+    assert_eq!(row["exited"], "1");
+    for key in [
+        "J_u",
+        "J_peak",
+        "J_viol",
+        "IAE",
+        "ISE",
+        "peak_u",
+        "left_envelope_at",
+        "time_outside",
+        "overshoot",
+        "peak_time",
+        "steady_state_error",
+    ] {
         let cell: f64 = row[key].parse().expect("number");
         assert_eq!(cell, num(run, key), "sweep vs run: {key}");
     }
+    // Outside rho_inf at the stop: never settled into the final envelope.
+    assert_eq!(run["settling_time_rho_inf"], Value::Null, "{run}");
+    assert_eq!(row["settling_time_rho_inf"], "");
 }
 
 #[test]

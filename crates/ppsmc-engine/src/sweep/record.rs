@@ -2,7 +2,7 @@
 
 use super::file::MetricName;
 use crate::montecarlo::DisturbanceDraw;
-use ppsmc_sim::prelude::{State, Stop};
+use ppsmc_sim::prelude::{OnlineStep, State, Stop};
 
 /// Why a run ended, as a `runs.csv` word.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -94,6 +94,17 @@ pub struct Record {
     pub violations: Option<u64>,
     /// Start of the first violation.
     pub first_violation: Option<f64>,
+    /// Whether the run left the envelope (`None`: not simulated); see
+    /// [`ppsmc_sim::metrics::Metrics::exited`].
+    pub exited: Option<bool>,
+    /// First time with |e1| >= rho (or the exit time), s.
+    pub left_envelope_at: Option<f64>,
+    /// Total time with |e1| > rho, s.
+    pub time_outside: f64,
+    /// The step-response metrics computable online: overshoot, peak time, settling
+    /// time to rho_inf, steady-state error (rise and 2 % settling times need the whole
+    /// response: not in sweeps; see [`ppsmc_sim::step`]).
+    pub step: OnlineStep,
     /// Why it ended.
     pub stop: StopCode,
     /// When it ended early.
@@ -129,6 +140,10 @@ impl Record {
             saturated_fraction: f64::NAN,
             violations: None,
             first_violation: None,
+            exited: None,
+            left_envelope_at: None,
+            time_outside: f64::NAN,
+            step: OnlineStep::default(),
             stop: StopCode::InfeasibleInitial,
             stop_t: None,
         }

@@ -252,9 +252,10 @@ impl Sweep {
             None => &p.scn.disturbance,
         };
         let mut acc = MetricsAcc::new(p.def.spec.gain.eps);
+        let mut step = StepAcc::new(p.scn.ppf.rho_inf());
         let stop = match trace {
-            Some(t) => p.scn.simulate(&law, signal, x0, &mut (&mut acc, t)),
-            None => p.scn.simulate(&law, signal, x0, &mut acc),
+            Some(t) => p.scn.simulate(&law, signal, x0, &mut ((&mut acc, &mut step), t)),
+            None => p.scn.simulate(&law, signal, x0, &mut (&mut acc, &mut step)),
         };
         let mt = acc.finish();
         let (stop, stop_t) = StopCode::of(&stop);
@@ -276,6 +277,10 @@ impl Sweep {
             saturated_fraction: mt.saturated_fraction,
             violations: Some(mt.violation_intervals.len() as u64),
             first_violation: mt.violation_intervals.first().map(|iv| iv[0]),
+            exited: Some(mt.exited),
+            left_envelope_at: mt.left_envelope_at,
+            time_outside: mt.time_outside,
+            step: step.finish(),
             stop,
             stop_t,
         })

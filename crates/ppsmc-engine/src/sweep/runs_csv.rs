@@ -43,7 +43,7 @@ fn dist_cols(m: &Manifest) -> DistCols {
     }
 }
 
-const METRIC_COLS: [&str; 15] = [
+const METRIC_COLS: [&str; 22] = [
     "e1_0",
     "e2_0",
     "J_u",
@@ -57,6 +57,13 @@ const METRIC_COLS: [&str; 15] = [
     "saturated_fraction",
     "violation_intervals",
     "first_violation_t",
+    "exited",
+    "left_envelope_at",
+    "time_outside",
+    "overshoot",
+    "peak_time",
+    "settling_time_rho_inf",
+    "steady_state_error",
     "stop",
     "stop_t",
 ];
@@ -108,6 +115,18 @@ pub(super) fn cells(m: &Manifest, r: &Record) -> Vec<String> {
     c.extend([r.chattering, r.saturated_fraction].map(num));
     c.push(int(r.violations));
     c.push(opt(r.first_violation));
+    c.push(int(r.exited.map(u64::from)));
+    c.push(opt(r.left_envelope_at));
+    c.push(num(r.time_outside));
+    let st = &r.step;
+    for v in [
+        st.overshoot,
+        st.peak_time,
+        st.settling_time_rho_inf,
+        st.steady_state_error,
+    ] {
+        c.push(opt(v));
+    }
     c.push(r.stop.name().to_string());
     c.push(opt(r.stop_t));
     c
@@ -295,6 +314,18 @@ pub(super) fn parse_row(m: &Manifest, row: &csv::StringRecord) -> Result<Record,
     rec.saturated_fraction = c.flt("saturated_fraction")?;
     rec.violations = c.opt_int("violation_intervals")?;
     rec.first_violation = c.opt("first_violation_t")?;
+    rec.exited = match c.opt_int("exited")? {
+        None => None,
+        Some(0) => Some(false),
+        Some(1) => Some(true),
+        Some(v) => return Err(format!("column exited: `{v}` is not 0 or 1")),
+    };
+    rec.left_envelope_at = c.opt("left_envelope_at")?;
+    rec.time_outside = c.flt("time_outside")?;
+    rec.step.overshoot = c.opt("overshoot")?;
+    rec.step.peak_time = c.opt("peak_time")?;
+    rec.step.settling_time_rho_inf = c.opt("settling_time_rho_inf")?;
+    rec.step.steady_state_error = c.opt("steady_state_error")?;
     let s = c.next("stop")?;
     rec.stop = StopCode::parse(s).ok_or_else(|| format!("column stop: `{s}` is not a stop"))?;
     rec.stop_t = c.opt("stop_t")?;
@@ -365,7 +396,10 @@ mod tests {
         let m = test_manifest();
         let rec = Record::infeasible(1, 1, 0, None, None, [5.0, 0.0]);
         let line = row(&m, &rec);
-        assert_eq!(line, "1,1,0,2.0,,5.0,0.0,,,,,,,,,,,,infeasible_initial,");
+        assert_eq!(
+            line,
+            "1,1,0,2.0,,5.0,0.0,,,,,,,,,,,,,,,,,,,infeasible_initial,"
+        );
         let back = parse_line(&m, &line).map(|r| (r.stop, r.x0, r.violations));
         assert_eq!(back, Ok((StopCode::InfeasibleInitial, [5.0, 0.0], None)));
         let nan = line.replacen(",,,,,,,,,,,,", ",nan,,,,,,,,,,,", 1);

@@ -67,19 +67,36 @@ pub struct Group {
     pub completed: u64,
     /// Runs that reached the horizon with J_viol = 0.
     pub envelope_held: u64,
+    /// Runs that left the envelope (some |e1| >= rho, or stopped there).
+    pub exited: u64,
     /// Count per stop reason.
     pub stops: IndexMap<String, u64>,
-    /// Per metric (J_u, J_peak, J_viol, IAE, ISE, peak_u, reaching_time).
+    /// Per metric (J_u, J_peak, J_viol, IAE, ISE, peak_u, reaching_time, then
+    /// time_outside, left_envelope_at over the runs that left, and the online
+    /// step-response metrics overshoot, peak_time, settling_time_rho_inf,
+    /// steady_state_error over the runs that have them). Metrics of a run that stopped
+    /// early cover 0..t_stop.
     pub metrics: IndexMap<String, Agg>,
 }
 
+/// The optional per-run values aggregated after the [`METRICS`] and reaching_time.
+const OPTIONAL: [(&str, fn(&Record) -> Option<f64>); 6] = [
+    ("time_outside", |r| Some(r.time_outside)),
+    ("left_envelope_at", |r| r.left_envelope_at),
+    ("overshoot", |r| r.step.overshoot),
+    ("peak_time", |r| r.step.peak_time),
+    ("settling_time_rho_inf", |r| r.step.settling_time_rho_inf),
+    ("steady_state_error", |r| r.step.steady_state_error),
+];
+
 fn group<'a>(rs: impl Iterator<Item = &'a Record> + Clone) -> Group {
     let mut stops: IndexMap<String, u64> = IndexMap::new();
-    let (mut runs, mut completed, mut held) = (0, 0, 0);
+    let (mut runs, mut completed, mut held, mut exited) = (0, 0, 0, 0);
     for r in rs.clone() {
         runs += 1;
         completed += u64::from(r.stop == StopCode::Horizon);
         held += u64::from(r.held());
+        exited += u64::from(r.exited == Some(true));
         *stops.entry(r.stop.name().to_string()).or_default() += 1;
     }
     stops.sort_keys();
@@ -92,12 +109,16 @@ fn group<'a>(rs: impl Iterator<Item = &'a Record> + Clone) -> Group {
     }
     metrics.insert(
         "reaching_time".into(),
-        Agg::of(rs.filter_map(|r| r.reaching_time).collect()),
+        Agg::of(rs.clone().filter_map(|r| r.reaching_time).collect()),
     );
+    for (name, f) in OPTIONAL {
+        metrics.insert(name.into(), Agg::of(rs.clone().filter_map(f).collect()));
+    }
     Group {
         runs,
         completed,
         envelope_held: held,
+        exited,
         stops,
         metrics,
     }
