@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The Python module's CI step, from a clean checkout: a fresh venv (python3 -m venv),
-# maturin, numpy and pytest from PyPI, the module built as a wheel by pip through its
+# maturin, numpy, pytest and control (python-control, whose step_info the step-response
+# metrics are tested against) from PyPI, the module built as a wheel by pip through its
 # PEP 517 backend (maturin, pyproject.toml) and installed, then the pytest suite, which
 # compares with the `ppsmc` command (built here in debug, as the Rust tests use it).
 #
@@ -25,7 +26,7 @@ rm -rf "$venv"
 py="$venv/bin/python"
 # The maturin backend runs `maturin` from PATH.
 export PATH="$venv/bin:$PATH" VIRTUAL_ENV="$venv"
-"$py" -m pip install --quiet --disable-pip-version-check maturin numpy pytest
+"$py" -m pip install --quiet --disable-pip-version-check maturin numpy pytest control
 
 echo "== ppsmc-py: wheel (PEP 517, maturin) and install"
 # A module left by `maturin develop` would be packed into the wheel.

@@ -9,7 +9,10 @@
 //!   `KEY@x0=V` for every further one, V being the initial state as written, its values
 //!   joined by `,` (`ppf@x0=2,-0.3`). M holds Table I's `J_u`, `J_peak`, `J_viol`, `IAE`,
 //!   `ISE`, plus `peak_u`, `violation_intervals` (`[[t0, t1], ...]`, s), `reaching_time`
-//!   (s or `null`), `x0`, `k0` (the resolved outer gain), `label`, and `stop`
+//!   (s or `null`), `exited`, `left_envelope_at`, `time_outside`, `duration`, the
+//!   step-response metrics `rise_time`, `settling_time`, `overshoot`, `peak_time`,
+//!   `settling_time_rho_inf`, `steady_state_error` ([`ppsmc_sim::step`]), `x0`, `k0`
+//!   (the resolved outer gain), `label`, and `stop`
 //!   (`{"reason": "horizon" | "envelope_left" | "non_finite" | "input_gain_too_small",
 //!   ...}` with the time and value where a run ended early) with `stop_description`.
 //!   Initial conditions outside the envelope (kept by `allow_infeasible_initial`) are

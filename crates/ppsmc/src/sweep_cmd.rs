@@ -164,16 +164,20 @@ pub fn print_report(s: &Summary, out: &Path, timing: Option<(u64, f64, usize)>) 
     }
     let o = &s.overall;
     println!(
-        "  completed {} / {}, envelope held (horizon reached, J_viol = 0) in {}; stops: {}",
+        "  completed {} / {}, envelope held (horizon reached, J_viol = 0) in {}, left the envelope in {}; stops: {}",
         o.completed,
         o.runs,
         o.envelope_held,
+        o.exited,
         o.stops
             .iter()
             .map(|(k, v)| format!("{k} {v}"))
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if o.completed < o.runs {
+        println!("  (the metrics of a run that stopped early cover 0..t_stop)");
+    }
     for (k, a) in &o.metrics {
         let f = |v: Option<f64>| v.map(crate::output::fmt3).unwrap_or("-".into());
         println!(

@@ -72,16 +72,21 @@
 //!
 //! - `runs.csv`: `index,grid_point,mc_run,<one column per axis>,seed,<draws>,e1_0,e2_0,`
 //!   `J_u,J_peak,J_viol,IAE,ISE,peak_u,reaching_time,chattering,saturated_fraction,`
-//!   `violation_intervals,first_violation_t,stop,stop_t` (first-order plants: e1_0 is
-//!   x(0), e2_0 is 0). `<draws>` are
+//!   `violation_intervals,first_violation_t,exited,left_envelope_at,time_outside,`
+//!   `overshoot,peak_time,settling_time_rho_inf,steady_state_error,stop,stop_t`
+//!   (first-order plants: e1_0 is x(0), e2_0 is 0; `exited` is 1 or 0; the step-response
+//!   metrics are the ones computable online, see [`ppsmc_sim::step`]: rise time and
+//!   the 2 % settling time need the final value first and are in `run`'s metrics.json
+//!   only). `<draws>` are
 //!   `d_amplitude,d_omega,d_phase` (sine) or `d_bound,d_tau,d_seed` (random). Numbers in
 //!   Rust's shortest round-trip form; an absent value (no seed, never reached, horizon
 //!   reached) is empty, never NaN. `stop` is `horizon`, `envelope_left`, `non_finite`,
 //!   `input_gain_too_small` or `infeasible_initial` (not simulated, empty metrics);
 //!   metrics of a run that stopped early cover its duration.
 //! - `summary.json`: overall and per grid point, and for each axis per value: runs,
-//!   completed runs, runs with the envelope held (horizon reached and J_viol = 0), stop
-//!   reasons, and min / median / mean / max of each metric; and the worst case (largest
+//!   completed runs, runs with the envelope held (horizon reached and J_viol = 0), runs
+//!   that left the envelope (`exited`), stop reasons, and min / median / mean / max of
+//!   each metric (and of time_outside, left_envelope_at and the online step metrics); and the worst case (largest
 //!   value, lowest index on ties) of each metric with its parameters and draws.
 //! - `sweep.json`: the resolved definition, its fingerprint, the shard.
 //! - `summary.png` / `.svg`: `plot.metric` against the axis (median line, min..max band)

@@ -54,7 +54,9 @@ class Result:
     @property
     def metrics(self) -> Dict[str, Dict[str, Any]]:
         """Entry key -> the metrics.json entry (label, x0, k0, J_u, J_peak, J_viol,
-        IAE, ISE, peak_u, violation_intervals, reaching_time, stop,
+        IAE, ISE, peak_u, violation_intervals, reaching_time, exited,
+        left_envelope_at, time_outside, duration, rise_time, settling_time,
+        overshoot, peak_time, settling_time_rho_inf, steady_state_error, stop,
         stop_description)."""
     @property
     def metrics_file(self) -> Dict[str, Any]:
