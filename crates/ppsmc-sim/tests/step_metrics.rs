@@ -54,7 +54,10 @@ fn a_run_stopped_at_the_envelope_has_exited_at_the_stop() {
 fn an_underdamped_response_has_the_step_info_numbers() {
     // e1 = [1, 0.5, -0.2, 0.1, 0]: y = [0, 0.5, 1.2, 0.9, 1], yfinal = 1.
     let h = 0.5;
-    let tr = trace(h, &[(1.0, 9.0), (0.5, 9.0), (-0.2, 9.0), (0.1, 9.0), (0.0, 9.0)]);
+    let tr = trace(
+        h,
+        &[(1.0, 9.0), (0.5, 9.0), (-0.2, 9.0), (0.1, 9.0), (0.0, 9.0)],
+    );
     let s = step_info(&tr, 0.15);
     // First y >= 0.1 at t = 0.5, first y >= 0.9 at t = 1.0.
     assert_eq!(s.rise_time, Some(0.5));

@@ -99,7 +99,9 @@ fn runs_csv_is_byte_identical_for_any_threads_and_shards_and_merge_equals_the_si
     );
     let text = String::from_utf8_lossy(&csv);
     assert_eq!(text.lines().count(), 1 + 2 * 3 * 5, "header + 30 runs");
-    assert!(!text.contains("NaN") && !text.contains("inf"));
+    // The cells (the header names a column `settling_time_rho_inf`).
+    let cells = text.split_once('\n').map_or("", |(_, rows)| rows);
+    assert!(!cells.contains("NaN") && !cells.contains("inf"));
     assert!(one.join("summary.png").exists() && one.join("summary.svg").exists());
     assert!(one.join("trace_3.csv").exists());
 

@@ -254,7 +254,9 @@ impl Sweep {
         let mut acc = MetricsAcc::new(p.def.spec.gain.eps);
         let mut step = StepAcc::new(p.scn.ppf.rho_inf());
         let stop = match trace {
-            Some(t) => p.scn.simulate(&law, signal, x0, &mut ((&mut acc, &mut step), t)),
+            Some(t) => p
+                .scn
+                .simulate(&law, signal, x0, &mut ((&mut acc, &mut step), t)),
             None => p.scn.simulate(&law, signal, x0, &mut (&mut acc, &mut step)),
         };
         let mt = acc.finish();

@@ -79,8 +79,11 @@ pub struct Group {
     pub metrics: IndexMap<String, Agg>,
 }
 
+/// A run's optional value of a metric.
+type Value = fn(&Record) -> Option<f64>;
+
 /// The optional per-run values aggregated after the [`METRICS`] and reaching_time.
-const OPTIONAL: [(&str, fn(&Record) -> Option<f64>); 6] = [
+const OPTIONAL: [(&str, Value); 6] = [
     ("time_outside", |r| Some(r.time_outside)),
     ("left_envelope_at", |r| r.left_envelope_at),
     ("overshoot", |r| r.step.overshoot),
