@@ -257,15 +257,24 @@ pub fn stale_traces(out: &Path, written: &[String]) -> Vec<String> {
     stale
 }
 
-/// A stop reason in words, naming the scenario's tolerance for |g|.
+/// A stop reason in words, naming the scenario's tolerance for |g|; for a run that
+/// stopped early, also that its metrics cover only the part before the stop.
 pub fn describe_stop(scn: &Scenario, stop: &Stop) -> String {
-    match stop {
+    let why = match stop {
         Stop::InputGainTooSmall { .. } => format!(
             "{} (below plant.g_min = {}): the law cannot cancel the model there",
             stop.describe(),
             scn.g_min
         ),
         s => s.describe(),
+    };
+    match stop {
+        Stop::Horizon => why,
+        Stop::EnvelopeLeft { t, .. }
+        | Stop::NonFinite { t }
+        | Stop::InputGainTooSmall { t, .. } => {
+            format!("{why}; the metrics cover 0..{t} s only (the run stopped there)")
+        }
     }
 }
 

@@ -106,6 +106,11 @@ fn same_metrics(scenario: &str) {
     assert_eq!(num(run, "left_envelope_at"), t_stop, "{run}");
     assert_eq!(num(run, "duration"), t_stop, "{run}");
     assert!(num(run, "time_outside") > 0.0, "{run}");
+    let words = run["stop_description"].as_str().unwrap_or_default();
+    assert!(
+        words.contains(&format!("metrics cover 0..{t_stop} s only")),
+        "{words}"
+    );
 
     let o = bin()
         .arg("check")
