@@ -23,6 +23,7 @@ pub mod metrics;
 pub mod plant;
 pub mod simulate;
 pub mod stages;
+pub mod step;
 pub mod trace;
 
 /// The items most runs need.
@@ -38,5 +39,6 @@ pub mod prelude {
     pub use crate::stages::{
         Actuator, ActuatorConfig, Channel, Noise, RefSignal, Reference, Sensor, SensorConfig,
     };
+    pub use crate::step::{OnlineStep, StepAcc, StepInfo, step_info};
     pub use crate::trace::{Discard, Exit, Recorder, Row, Trace};
 }
