@@ -350,6 +350,10 @@ fn point(scn: &Scenario, d: Design, x0: State) -> (Point, Vec<Condition>) {
                     kind: d.kind,
                     certified: cert.peak < 1.0,
                     sampled: cert.u_sampled,
+                    u_box: cert.u_box,
+                    u_lower: cert.u_lower,
+                    radius: cert.radius,
+                    x0: [x0[0], x0[1]],
                 },
             ));
         }

@@ -236,6 +236,14 @@ pub struct Certificate {
     pub u_bound: f64,
     /// Whether U relies on sampling an expression plant.
     pub u_sampled: bool,
+    /// The box bound on |u| (the term-by-term bound over the certified box).
+    pub u_box: f64,
+    /// The largest |u| found at a point of the tube (the lower side of the branch and
+    /// bound), when the tube bound applies.
+    pub u_lower: Option<f64>,
+    /// The half-width r of the certified set X(r) around x0 under the actuator limit
+    /// (see [`super::certified_set`]), when the point itself is certified.
+    pub radius: Option<f64>,
 }
 
 /// The certificate of `d` (controller of `scn`) from x0 (inside the envelope).
@@ -253,6 +261,9 @@ pub fn certificate(scn: &Scenario, d: &Design, x0: State) -> Certificate {
         peak: inf,
         u_bound: inf,
         u_sampled: false,
+        u_box: inf,
+        u_lower: None,
+        radius: None,
     };
     if !xi0.is_finite() {
         return cert;
@@ -294,9 +305,36 @@ pub fn certificate(scn: &Scenario, d: &Design, x0: State) -> Certificate {
     if cert.peak < 1.0 && d.kind != LawKind::NonPpf {
         let (u, sampled) = u_bound(scn, d, &cert);
         cert.u_bound = u;
+        cert.u_box = u;
         cert.u_sampled = sampled;
     }
+    if cert.s_bound.is_finite() {
+        tighten(scn, d, x0, &mut cert);
+    }
     cert
+}
+
+/// The tube's bounds (docs/certificates.md): P and U from the interval tube when the
+/// law has one (second-order barrier and as-written laws on the integrator or
+/// oscillator), and the certified set under the actuator limit.
+fn tighten(scn: &Scenario, d: &Design, x0: State, cert: &mut Certificate) {
+    let x = [x0[0], x0[1]];
+    let (b, radius) = match d.u_max {
+        Some(u_max) => match super::certified_set(scn, d, x, u_max) {
+            Some(set) => (set.at_point, set.radius),
+            None => return,
+        },
+        None => match super::command_bound(scn, d, (x[0], x[0]), (x[1], x[1]), None) {
+            Some(b) => (b, None),
+            None => return,
+        },
+    };
+    if b.upper.is_finite() && b.peak < 1.0 {
+        cert.peak = cert.peak.min(b.peak);
+        cert.u_bound = cert.u_bound.min(b.upper);
+        cert.u_lower = Some(b.lower);
+        cert.radius = radius;
+    }
 }
 
 /// U: the bound on |u| over the certified set (see the module docs), and whether it

@@ -112,17 +112,21 @@
 //! `broken` in `--json` is true exactly for the status `broken`.
 
 mod bounds;
+mod command;
 mod conditions;
 mod design;
+mod interval;
 mod report;
 mod types;
 
 pub use bounds::{Probe, ProbedRun, run_bounds, run_summary, simulate_point};
+pub use command::{CertifiedSet, CommandBound, REL_TOL, certified_set, command_bound};
 pub use conditions::{
     ControllerAnalysis, Point, analyse_controller, conditions, dbar_in, dbar_out, feasibility,
     feasible_initial, least_gaussian_lambda, least_k0, least_mixed_inner,
 };
 pub use design::{Certificate, Design, barrier_xi_root, certificate, model_bound, sigma, u_bound};
+pub use interval::Iv;
 pub use report::{CheckReport, ReportItem};
 pub use types::{
     Bound, BoundFacts, BoundId, BoundStatus, Condition, ConditionId, Facts, Premise, Relation,

@@ -209,6 +209,14 @@ pub enum Facts {
         certified: bool,
         /// Whether U relies on sampling an expression plant.
         sampled: bool,
+        /// The box bound (before the tube).
+        u_box: f64,
+        /// The tube's sampled lower bound, when U comes from the tube.
+        u_lower: Option<f64>,
+        /// The certified set's half-width r around x0.
+        radius: Option<f64>,
+        /// x0.
+        x0: [f64; 2],
     },
 }
 

@@ -66,7 +66,9 @@ pub(super) fn condition_detail(c: &analysis::Condition) -> String {
         (_, Facts::TIn { inner: InnerLaw::Gaussian { .. } }) => "the Gaussian corollary's settling bound (with the tube width eps; the paper prints eps0, PAPER-NOTES item 5) must fall within the horizon; none exists unless Lambda sqrt(pi/2) > dbar".into(),
         (ConditionId::SurfaceInvariance, _) => "Psi(xi) = e1/rho, so s = e2 + (c/rho) e1 is a linear time-varying surface; on s = 0, d/dt(e1/rho) = -(c + rho')(e1/rho)/rho grows while c < -rho'(t)".into(),
         (_, Facts::Envelope { .. }) => envelope_detail(&c.facts),
-        (_, Facts::UBound { kind, certified, sampled }) => u_bound_detail(kind, certified, sampled, c.holds),
+        (_, Facts::UBound { kind, certified, sampled, .. }) => {
+            u_bound_detail(kind, certified, sampled, c.holds) + &tube_detail(&c.facts, c.holds)
+        }
         _ => String::new(),
     }
 }
@@ -160,8 +162,47 @@ fn envelope_detail(facts: &Facts) -> String {
     } else {
         ""
     };
+    let tube = if cert.u_lower.is_some() {
+        "; P is the smaller of that and the interval tube's bound on |e1|/rho from x0 (docs/certificates.md)"
+    } else {
+        ""
+    };
     format!(
-        "{detail}{rounding}. Assumes the unsaturated law in continuous time (see u_bound_within_limit)."
+        "{detail}{rounding}{tube}. Assumes the unsaturated law in continuous time (see u_bound_within_limit)."
+    )
+}
+
+/// The tube's part of `u_bound_within_limit`: the box bound it replaces, the sampled
+/// lower bound, and the certified set.
+fn tube_detail(facts: &Facts, holds: bool) -> String {
+    let Facts::UBound {
+        u_box,
+        u_lower: Some(lower),
+        radius,
+        x0,
+        ..
+    } = *facts
+    else {
+        return String::new();
+    };
+    let set = match radius {
+        Some(r) if holds => format!(
+            " Envelope certified for x0 in X = [{}, {}] x [{}, {}] (|e1(0) - {}| <= r, |e2(0) - {}| <= r, r = {}) under |u| <= u_max: from X the command never reaches u_max, so saturation never acts and the unsaturated certificate applies.",
+            num(Some(x0[0] - r)),
+            num(Some(x0[0] + r)),
+            num(Some(x0[1] - r)),
+            num(Some(x0[1] + r)),
+            num(Some(x0[0])),
+            num(Some(x0[1])),
+            num(Some(r)),
+        ),
+        _ => " No set of initial conditions around x0 is certified under the actuator limit: the tube from x0 alone already asks for more than u_max.".into(),
+    };
+    format!(
+        " U is the interval branch-and-bound bound over the tube of every trajectory from x0 under |d| <= d_max (docs/certificates.md), within {} % of the largest sampled |u| on the tube, {}; the box bound was {}.{set}",
+        num(Some(analysis::REL_TOL * 100.0)),
+        num(Some(lower)),
+        num(Some(u_box)),
     )
 }
 
@@ -170,7 +211,7 @@ fn u_bound_detail(kind: LawKind, certified: bool, sampled: bool, holds: bool) ->
         return "no certified state bound, so no bound on the command; saturation may be active and the envelope is verified by simulation only".into();
     }
     format!(
-        "the largest |u| the law can ask for on the certified set (|e1| <= rho P, |e2| <= {}, |s| <= S), a conservative box bound{}. {}",
+        "the largest |u| the law can ask for on the certified set (|e1| <= rho P, |e2| <= {}, |s| <= S){}. {}",
         match kind {
             LawKind::PpfBarrier => "S + c Xi",
             LawKind::PpfAsWritten => "S + c P",
