@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod error;
+pub mod falsify;
 pub mod montecarlo;
 pub mod output;
 pub mod reproduce;

@@ -69,6 +69,31 @@ pub enum Signal {
     /// A seeded random signal bounded by construction: knots every `tau` seconds with
     /// values uniform in [-bound, bound], joined linearly.
     Random(RandomSignal),
+    /// Piecewise constant: `levels[0]` before `times[0]`, `levels[i]` on
+    /// [times[i-1], times[i]), the last level after the last time (`times` increasing,
+    /// one fewer than `levels`); bang-bang when every level is +-d_max.
+    Piecewise(Piecewise),
+}
+
+/// A piecewise-constant signal (see [`Signal::Piecewise`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Piecewise {
+    /// Switching times, s, increasing.
+    pub times: Vec<f64>,
+    /// The levels, one more than the times.
+    pub levels: Vec<f64>,
+}
+
+impl Piecewise {
+    /// The level at t (0 when there is none).
+    pub fn value(&self, t: f64) -> f64 {
+        let i = self.times.partition_point(|&ti| ti <= t);
+        self.levels.get(i).copied().unwrap_or(0.0)
+    }
+    /// max |level|.
+    pub fn bound(&self) -> f64 {
+        self.levels.iter().fold(0.0, |a, l| a.max(l.abs()))
+    }
 }
 
 impl Signal {
@@ -106,6 +131,7 @@ impl Disturbance for Signal {
             }
             Signal::Sum(parts) => sum_value(parts, t),
             Signal::Random(r) => r.value(t),
+            Signal::Piecewise(p) => p.value(t),
         }
     }
     fn bound(&self) -> f64 {
@@ -115,6 +141,7 @@ impl Disturbance for Signal {
             Signal::Step { before, after, .. } => before.abs().max(after.abs()),
             Signal::Sum(parts) => parts.iter().map(Disturbance::bound).sum(),
             Signal::Random(r) => r.bound,
+            Signal::Piecewise(p) => p.bound(),
         }
     }
     fn on_grid(&self, dt: f64) -> impl GridSignal + '_ {
@@ -297,5 +324,24 @@ impl<D: Disturbance + ?Sized> Disturbance for &D {
     }
     fn on_grid(&self, dt: f64) -> impl GridSignal + '_ {
         (**self).on_grid(dt)
+    }
+}
+
+#[cfg(test)]
+mod piecewise_tests {
+    use super::*;
+
+    #[test]
+    fn piecewise_levels_and_bound() {
+        let p = Signal::Piecewise(Piecewise {
+            times: vec![1.0, 2.5],
+            levels: vec![0.25, -0.25, 0.1],
+        });
+        let v: Vec<f64> = [0.0, 0.99, 1.0, 2.0, 2.5, 9.0]
+            .iter()
+            .map(|&t| p.value(t))
+            .collect();
+        assert_eq!(v, [0.25, 0.25, -0.25, -0.25, 0.1, 0.1]);
+        assert_eq!(p.bound(), 0.25);
     }
 }

@@ -158,8 +158,24 @@ fn signal(spec: &SignalSpec, key: &str, t_end: f64) -> Result<Signal, (String, S
                 .map(|(i, p)| signal(p, &format!("{key}.parts.{i}"), t_end))
                 .collect::<Result<_, _>>()?,
         ),
+        SignalSpec::PiecewiseConstant { times, levels } => piecewise(times, levels, key)?,
         SignalSpec::None => Signal::Constant(0.0),
     })
+}
+
+/// A piecewise-constant signal: finite values, increasing times, one more level.
+fn piecewise(times: &[f64], levels: &[f64], key: &str) -> Result<Signal, (String, String)> {
+    let finite = times.iter().chain(levels).all(|v| v.is_finite());
+    if !finite || levels.len() != times.len() + 1 || times.windows(2).any(|w| !(w[0] < w[1])) {
+        return Err((
+            format!("{key}.times"),
+            "times must be finite and increasing, with one more (finite) level".into(),
+        ));
+    }
+    Ok(Signal::Piecewise(ppsmc_sim::disturbance::Piecewise {
+        times: times.to_vec(),
+        levels: levels.to_vec(),
+    }))
 }
 
 impl Scenario {

@@ -176,6 +176,15 @@ pub enum SignalSpec {
         /// The parts, each a disturbance table; d_max is the sum of their bounds.
         parts: Vec<SignalSpec>,
     },
+    /// Piecewise constant (bang-bang when every level is +-d_max): `levels[0]` before
+    /// `times[0]`, `levels[i]` from `times[i-1]`; d_max is max |level|. Written by
+    /// `ppsmc falsify` for the worst case it finds.
+    PiecewiseConstant {
+        /// Switching times, s, increasing (one fewer than the levels).
+        times: Vec<f64>,
+        /// The levels (unit of d).
+        levels: Vec<f64>,
+    },
     /// No disturbance.
     None,
 }

@@ -1,0 +1,453 @@
+//! Falsification (`ppsmc falsify`): search for the worst case of the requirement
+//! "always |e1| < rho" instead of sampling it, as S-TaLiRo and Breach do for Simulink
+//! models, with the sliding-mode structure used to seed the search.
+//!
+//! The robustness of a run is min_t (rho - |e1|)/rho = 1 - J_peak (including the ratio
+//! at which a run that left the envelope stopped); the search minimises it, i.e.
+//! maximises J_peak, over:
+//!
+//! - the initial condition in a box (default |e1(0)| <= 0.9 rho0, |e2(0)| <= the largest
+//!   |e2(0)| of the scenario's initial conditions, at least 0.3), and
+//! - disturbances bounded by the scenario's d_max, in three families:
+//!   - `multi_sine`: the sum of [`SINES`] sines whose amplitudes add up to d_max, with
+//!     free frequencies (log-uniform in [0.5, 40] rad/s) and phases;
+//!   - `bang_bang`: [`SEGMENTS`] piecewise-constant levels in [-d_max, d_max] (pushed to
+//!     +-d_max by a steep map) of free durations in [0.02, 1] s;
+//!   - `sliding_aligned`: d = +-d_max sgn(s(t)) on the run's own sliding variable (the
+//!     disturbance that keeps |s| largest while s has a sign, which delays the reaching
+//!     phase), found by a fixed-point iteration on the switching times from the best
+//!     initial condition of the other families.
+//!
+//! The first two are searched by CMA-ES with BIPOP restarts (the `cmaes` crate) over the
+//! unit cube of their parameters (values outside folded back), each generation
+//! evaluated in parallel (rayon); the seed fixes every draw, so a run is deterministic.
+//! The same number of simulations is then spent on uniform Monte Carlo
+//! ([`crate::montecarlo`]: x0 uniform in the box, a sine of amplitude d_max with uniform
+//! frequency and phase on even runs, a seeded random signal bounded by d_max on odd
+//! runs), so the two can be compared at equal budget.
+
+mod family;
+
+pub use family::Family;
+
+use crate::analysis::Design;
+use crate::montecarlo::Sampler;
+use crate::scenario::{ControllerDef, Scenario, ScenarioFile, SignalSpec};
+use cmaes::DVector;
+use cmaes::restart::{RestartOptions, RestartStrategy};
+use ppsmc_sim::prelude::*;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Sines of the multi-sine family.
+pub const SINES: usize = 3;
+
+/// Segments of the bang-bang family.
+pub const SEGMENTS: usize = 12;
+
+/// What `falsify` is asked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FalsifyOptions {
+    /// The controller's key (default: the scenario's first controller).
+    pub controller: Option<String>,
+    /// Simulations for the search, at most (and exactly as many for Monte Carlo).
+    pub budget: usize,
+    /// The seed of every draw.
+    pub seed: u64,
+    /// The box of e1(0) (default +-0.9 rho0).
+    pub e1: Option<[f64; 2]>,
+    /// The box of e2(0) (second order; default +- max(0.3, max |e2(0)|)).
+    pub e2: Option<[f64; 2]>,
+}
+
+impl Default for FalsifyOptions {
+    fn default() -> Self {
+        Self {
+            controller: None,
+            budget: 2000,
+            seed: 1,
+            e1: None,
+            e2: None,
+        }
+    }
+}
+
+/// One simulated case.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Case {
+    /// The family that produced it (`uniform` for Monte Carlo).
+    pub family: Family,
+    /// The initial condition (one value for a first-order plant).
+    pub x0: Vec<f64>,
+    /// The disturbance as a scenario file writes it.
+    pub disturbance: SignalSpec,
+    /// J_peak = max |e1|/rho (with the ratio at an exit).
+    pub j_peak: f64,
+    /// The robustness 1 - J_peak (negative: the requirement is violated).
+    pub robustness: f64,
+    /// Whether the run left the envelope (J_peak >= 1).
+    pub left_envelope: bool,
+    /// Peak |u| applied.
+    pub peak_u: f64,
+}
+
+/// Uniform Monte Carlo at the same budget.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MonteCarlo {
+    /// Runs.
+    pub runs: usize,
+    /// Runs that left the envelope.
+    pub exits: usize,
+    /// The worst run.
+    pub worst: Case,
+}
+
+/// The result of a falsification.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FalsifyReport {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The controller's key.
+    pub controller: String,
+    /// Simulations of the search.
+    pub budget: usize,
+    /// The seed.
+    pub seed: u64,
+    /// The box of e1(0).
+    pub e1_box: [f64; 2],
+    /// The box of e2(0).
+    pub e2_box: [f64; 2],
+    /// d_max.
+    pub d_max: f64,
+    /// The worst case found.
+    pub worst: Case,
+    /// The best case of each family.
+    pub families: Vec<Case>,
+    /// Simulations of the search, as counted.
+    pub evaluations: usize,
+    /// Monte Carlo at the same budget.
+    pub monte_carlo: MonteCarlo,
+}
+
+/// What can go wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum FalsifyError {
+    /// No such controller.
+    #[error("no controller `{0}` in the scenario")]
+    NoController(String),
+    /// The budget is too small.
+    #[error("budget must be at least 20 simulations (got {0})")]
+    Budget(usize),
+    /// A controller could not be built.
+    #[error("building controller `{key}`: {reason}")]
+    Controller {
+        /// The controller's key.
+        key: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+impl From<FalsifyError> for crate::Error {
+    fn from(e: FalsifyError) -> Self {
+        crate::Error::Failed(e.to_string())
+    }
+}
+
+/// The problem: a scenario, a controller, a box.
+struct Problem<'a> {
+    scn: &'a Scenario,
+    def: &'a ControllerDef,
+    e1: [f64; 2],
+    e2: [f64; 2],
+    second: bool,
+    eps: f64,
+}
+
+impl Problem<'_> {
+    fn x0(&self, u: &[f64]) -> State {
+        let at = |b: [f64; 2], v: f64| b[0] + (b[1] - b[0]) * fold(v);
+        let e1 = at(self.e1, u.first().copied().unwrap_or(0.5));
+        let e2 = if self.second {
+            at(self.e2, u.get(1).copied().unwrap_or(0.5))
+        } else {
+            0.0
+        };
+        [e1, e2]
+    }
+    fn x0_vec(&self, x0: State) -> Vec<f64> {
+        if self.second {
+            vec![x0[0], x0[1]]
+        } else {
+            vec![x0[0]]
+        }
+    }
+    /// Simulates one case; with `trace`, also its trace.
+    fn run(&self, family: Family, x0: State, spec: SignalSpec, trace: Option<&mut Trace>) -> Case {
+        let signal = family::signal_of(&spec, self.scn.sim.t_end);
+        let mut acc = MetricsAcc::new(self.eps);
+        let stop = match self.scn.law(&self.def.spec, x0) {
+            Ok(law) => match trace {
+                Some(t) => self.scn.simulate(&law, &signal, x0, &mut (&mut acc, t)),
+                None => self.scn.simulate(&law, &signal, x0, &mut acc),
+            },
+            Err(_) => Stop::NonFinite { t: 0.0 },
+        };
+        let m = acc.finish();
+        let ratio = match stop {
+            Stop::EnvelopeLeft { ratio, .. } => ratio,
+            _ => 0.0,
+        };
+        let j = m.j_peak.max(ratio);
+        Case {
+            family,
+            x0: self.x0_vec(x0),
+            disturbance: spec,
+            j_peak: j,
+            robustness: 1.0 - j,
+            left_envelope: j >= 1.0,
+            peak_u: m.peak_u,
+        }
+    }
+}
+
+/// Folds a real number into [0, 1] (reflection), so CMA-ES may step outside the cube.
+fn fold(v: f64) -> f64 {
+    if !v.is_finite() {
+        return 0.5;
+    }
+    let r = v.rem_euclid(2.0);
+    if r > 1.0 { 2.0 - r } else { r }
+}
+
+/// The default box of e1(0) and e2(0).
+fn default_box(scn: &Scenario) -> ([f64; 2], [f64; 2]) {
+    let m = 0.9 * scn.ppf.rho0();
+    let e2 = scn.initial.iter().fold(0.3_f64, |a, x| a.max(x[1].abs()));
+    ([-m, m], [-e2, e2])
+}
+
+/// Runs the falsification of `opts` on `scn`; `progress(done, total)` is called after
+/// each simulation (search and Monte Carlo: total = 2 budget).
+pub fn falsify(
+    scn: &Scenario,
+    opts: &FalsifyOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<FalsifyReport, FalsifyError> {
+    if opts.budget < 20 {
+        return Err(FalsifyError::Budget(opts.budget));
+    }
+    let def = match &opts.controller {
+        Some(k) => scn
+            .controllers
+            .iter()
+            .find(|d| &d.key == k)
+            .ok_or_else(|| FalsifyError::NoController(k.clone()))?,
+        None => scn
+            .controllers
+            .first()
+            .ok_or_else(|| FalsifyError::NoController(String::new()))?,
+    };
+    let (b1, b2) = default_box(scn);
+    let second = scn.order() == Order::Second;
+    let x_mid = [0.0, 0.0];
+    let eps = Design::new(scn, def, x_mid)
+        .map_err(|e| FalsifyError::Controller {
+            key: def.key.clone(),
+            reason: e.to_string(),
+        })?
+        .cfg()
+        .eps;
+    let pb = Problem {
+        scn,
+        def,
+        e1: opts.e1.unwrap_or(b1),
+        e2: if second {
+            opts.e2.unwrap_or(b2)
+        } else {
+            [0.0, 0.0]
+        },
+        second,
+        eps,
+    };
+    let total = 2 * opts.budget;
+    let done = AtomicUsize::new(0);
+    let tick = || progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+    let aligned_budget = (opts.budget / 10).max(4);
+    let search = opts.budget - aligned_budget;
+    let mut families = Vec::new();
+    for (i, fam) in [Family::MultiSine, Family::BangBang]
+        .into_iter()
+        .enumerate()
+    {
+        let share = if i == 0 {
+            search / 2
+        } else {
+            search - search / 2
+        };
+        families.push(cma(
+            &pb,
+            fam,
+            share,
+            opts.seed.wrapping_add(i as u64),
+            &tick,
+        ));
+    }
+    let seed_case = families
+        .iter()
+        .max_by(|a, b| a.j_peak.total_cmp(&b.j_peak))
+        .cloned()
+        .unwrap_or_else(|| {
+            pb.run(
+                Family::MultiSine,
+                pb.x0(&[0.5, 0.5]),
+                SignalSpec::None,
+                None,
+            )
+        });
+    families.push(family::aligned(&pb, &seed_case, aligned_budget, &tick));
+    let evaluations = done.load(Ordering::Relaxed);
+    let worst = families
+        .iter()
+        .max_by(|a, b| a.j_peak.total_cmp(&b.j_peak))
+        .cloned()
+        .unwrap_or(seed_case);
+    let monte_carlo = monte_carlo(&pb, opts.budget, opts.seed, &tick);
+    Ok(FalsifyReport {
+        scenario: scn.name.clone(),
+        controller: def.key.clone(),
+        budget: opts.budget,
+        seed: opts.seed,
+        e1_box: pb.e1,
+        e2_box: pb.e2,
+        d_max: scn.d_max,
+        worst,
+        families,
+        evaluations,
+        monte_carlo,
+    })
+}
+
+/// CMA-ES with BIPOP restarts on one family, `budget` simulations.
+fn cma(pb: &Problem<'_>, fam: Family, budget: usize, seed: u64, tick: &(dyn Fn() + Sync)) -> Case {
+    let dim = 2 + fam.dims();
+    let evals = AtomicUsize::new(0);
+    let objective = |u: &DVector<f64>| {
+        let u: Vec<f64> = u.iter().copied().collect();
+        let (x, d) = u.split_at(2);
+        // The budget is a hard cap: past it the search is told nothing is better.
+        if evals.fetch_add(1, Ordering::Relaxed) + 1 >= budget {
+            return 0.0;
+        }
+        let spec = fam.spec(d, pb.scn.d_max, pb.scn.sim.t_end);
+        tick();
+        -pb.run(fam, pb.x0(x), spec, None).j_peak
+    };
+    let restarter = RestartOptions::new(dim, 0.0..=1.0, RestartStrategy::BIPOP(Default::default()))
+        .max_function_evals(budget)
+        .max_function_evals_per_run(budget)
+        .seed(seed)
+        .build();
+    let best = restarter
+        .ok()
+        .and_then(|r| r.run_parallel(|| objective).best)
+        .map(|b| b.point.iter().copied().collect::<Vec<f64>>());
+    let u = best.unwrap_or_else(|| vec![0.5; dim]);
+    let (x, d) = u.split_at(2);
+    tick();
+    pb.run(
+        fam,
+        pb.x0(x),
+        fam.spec(d, pb.scn.d_max, pb.scn.sim.t_end),
+        None,
+    )
+}
+
+/// Uniform Monte Carlo with `runs` simulations.
+fn monte_carlo(pb: &Problem<'_>, runs: usize, seed: u64, tick: &(dyn Fn() + Sync)) -> MonteCarlo {
+    let sampler = Sampler::new(seed);
+    let d_max = pb.scn.d_max;
+    let cases: Vec<Case> = (0..runs as u64)
+        .into_par_iter()
+        .map(|r| {
+            let mut d = sampler.run(r);
+            let x0 = [
+                d.uniform(pb.e1),
+                if pb.second { d.uniform(pb.e2) } else { 0.0 },
+            ];
+            let spec = if r % 2 == 0 {
+                let om = d.uniform([0.5, 40.0]);
+                let ph = d.uniform([0.0, std::f64::consts::TAU]);
+                SignalSpec::Sine {
+                    amplitude: d_max,
+                    omega: om,
+                    phase: ph,
+                }
+            } else {
+                SignalSpec::Random {
+                    bound: d_max,
+                    tau: d.uniform([0.05, 0.5]),
+                    seed: d.bits(),
+                }
+            };
+            tick();
+            pb.run(Family::Uniform, x0, spec, None)
+        })
+        .collect();
+    let exits = cases.iter().filter(|c| c.left_envelope).count();
+    let worst = cases
+        .into_iter()
+        .reduce(|a, b| if b.j_peak > a.j_peak { b } else { a })
+        .unwrap_or_else(|| pb.run(Family::Uniform, [0.0, 0.0], SignalSpec::None, None));
+    MonteCarlo { runs, exits, worst }
+}
+
+/// The worst case's trace.
+pub fn trace_of(scn: &Scenario, report: &FalsifyReport) -> Trace {
+    let def = scn.controllers.iter().find(|d| d.key == report.controller);
+    let mut trace = Trace::default();
+    if let Some(def) = def {
+        let pb = Problem {
+            scn,
+            def,
+            e1: report.e1_box,
+            e2: report.e2_box,
+            second: scn.order() == Order::Second,
+            eps: 0.0,
+        };
+        let x = &report.worst.x0;
+        let x0 = [
+            x.first().copied().unwrap_or(0.0),
+            x.get(1).copied().unwrap_or(0.0),
+        ];
+        pb.run(
+            report.worst.family,
+            x0,
+            report.worst.disturbance.clone(),
+            Some(&mut trace),
+        );
+    }
+    trace
+}
+
+/// The scenario file that reproduces the worst case with `ppsmc run`: `file` with the
+/// worst initial condition, disturbance and only the falsified controller.
+pub fn reproducing_file(file: &ScenarioFile, report: &FalsifyReport) -> ScenarioFile {
+    let mut f = file.clone();
+    f.name = format!("{}-worst", file.name);
+    f.description = format!(
+        "Worst case found by `ppsmc falsify` (seed {}, budget {}): J_peak = {}, family {}",
+        report.seed,
+        report.budget,
+        report.worst.j_peak,
+        report.worst.family.name()
+    );
+    f.initial = vec![report.worst.x0.clone()];
+    f.disturbance = report.worst.disturbance.clone();
+    f.controllers.retain(|k, _| *k == report.controller);
+    f
+}
+
+#[cfg(test)]
+mod tests;

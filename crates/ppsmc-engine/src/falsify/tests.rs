@@ -1,0 +1,76 @@
+//! Falsification against certification and against Monte Carlo.
+
+use super::*;
+use crate::analysis::{certified_set, command_bound};
+use crate::scenario;
+
+fn quiet(_: usize, _: usize) {}
+
+/// The paper's as-written law leaves the envelope; a small budget finds an exit.
+#[test]
+fn finds_an_exit_of_the_as_written_law() {
+    let scn = scenario::load("paper-second-order").unwrap();
+    let opts = FalsifyOptions {
+        controller: Some("ppf".into()),
+        budget: 40,
+        ..FalsifyOptions::default()
+    };
+    let rep = falsify(&scn, &opts, &quiet).unwrap();
+    assert!(
+        rep.worst.left_envelope && rep.worst.robustness < 0.0,
+        "{:?}",
+        rep.worst
+    );
+    assert!(rep.evaluations <= opts.budget && rep.evaluations > opts.budget / 2);
+    // Deterministic for a seed.
+    assert_eq!(falsify(&scn, &opts, &quiet).unwrap(), rep);
+}
+
+/// On the certified design with |e1(0)| <= 0.9 rho0 the search finds a worse case
+/// than uniform Monte Carlo with the same budget.
+#[test]
+fn beats_monte_carlo_on_the_certified_design() {
+    let scn = scenario::load("paper-second-order-certified").unwrap();
+    let opts = FalsifyOptions {
+        budget: 200,
+        ..FalsifyOptions::default()
+    };
+    let rep = falsify(&scn, &opts, &quiet).unwrap();
+    eprintln!(
+        "falsify J_peak {} ({:?}), Monte Carlo {} ({} exits)",
+        rep.worst.j_peak, rep.worst.family, rep.monte_carlo.worst.j_peak, rep.monte_carlo.exits
+    );
+    assert!(rep.worst.j_peak > rep.monte_carlo.worst.j_peak);
+}
+
+/// Where `check` certifies a set under the actuator limit (the certified design with
+/// u_max = 9), the search inside that set finds no exit and never passes the tube's
+/// bound on |e1|/rho.
+#[test]
+fn finds_no_exit_inside_a_certified_set() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/paper-second-order-certified.toml"
+    ))
+    .unwrap()
+    .replace("u_max = 6.097", "u_max = 9.0");
+    let scn = Scenario::from_text(&text, "u9.toml").unwrap();
+    let d = Design::new(&scn, &scn.controllers[0], scn.initial[0]).unwrap();
+    let x0 = [2.0, -0.3];
+    let r = certified_set(&scn, &d, x0, 9.0).unwrap().radius.unwrap();
+    let (e1, e2) = ([x0[0] - r, x0[0] + r], [x0[1] - r, x0[1] + r]);
+    let b = command_bound(&scn, &d, (e1[0], e1[1]), (e2[0], e2[1]), None).unwrap();
+    let opts = FalsifyOptions {
+        budget: 200,
+        e1: Some(e1),
+        e2: Some(e2),
+        ..FalsifyOptions::default()
+    };
+    let rep = falsify(&scn, &opts, &quiet).unwrap();
+    assert!(
+        !rep.worst.left_envelope && rep.worst.j_peak <= b.peak,
+        "{:?} {b:?}",
+        rep.worst
+    );
+    assert!(rep.worst.peak_u <= 9.0);
+}
