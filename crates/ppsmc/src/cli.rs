@@ -62,6 +62,28 @@ pub enum Command {
         #[arg(long)]
         allow_saturation: bool,
     },
+    /// Search for the worst case of "always |e1| < rho": maximise J_peak over initial
+    /// conditions in a box inside the envelope and disturbances |d| <= d_max
+    /// (multi-sines, bang-bang, and +-d_max sgn(s) aligned with the sliding variable) by
+    /// CMA-ES with restarts, and spend the same budget on uniform Monte Carlo. Exit code
+    /// 1 when the worst case leaves the envelope, 0 otherwise, 2 for invalid input.
+    Falsify {
+        /// Scenario: a built-in name or a scenario TOML file.
+        scenario: String,
+        /// The controller's key (default: the scenario's first controller).
+        #[arg(long)]
+        controller: Option<String>,
+        /// Simulations of the search (Monte Carlo gets as many).
+        #[arg(long, default_value_t = 2000)]
+        budget: usize,
+        /// Seed of the search and of Monte Carlo (same seed, same result).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Write falsify.json, trace.csv, worst.png/svg and worst.toml (a scenario that
+        /// reproduces the worst case with `ppsmc run`) into this folder.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
     /// Measure ns per simulation step and runs per second on this machine for the
     /// paper's second-order scenario and each second-order law (Euler and RK4, one
     /// thread and all threads; medians of repeated runs).
@@ -176,6 +198,21 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             o.allow_saturation = allow_saturation;
             crate::tune_cmd::run(&scenario, &o, out.as_deref())
         }
+        Command::Falsify {
+            scenario,
+            controller,
+            budget,
+            seed,
+            out,
+        } => {
+            let opts = ppsmc_engine::falsify::FalsifyOptions {
+                controller,
+                budget,
+                seed,
+                ..Default::default()
+            };
+            Ok(crate::falsify_cmd::run(&scenario, &opts, out.as_deref())?)
+        }
         Command::Bench { json, quick } => {
             crate::bench::run(json, quick)?;
             Ok(0)
@@ -232,6 +269,7 @@ fn warn_if_shadowed(command: &Command) {
     let name = match command {
         Command::Check { scenario, .. }
         | Command::Tune { scenario, .. }
+        | Command::Falsify { scenario, .. }
         | Command::Run { scenario, .. } => scenario,
         _ => return,
     };

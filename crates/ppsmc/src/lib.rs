@@ -5,6 +5,7 @@ pub mod bench;
 pub mod check;
 pub mod check_cmd;
 pub mod cli;
+pub mod falsify_cmd;
 pub mod format;
 pub mod list;
 pub mod output;
