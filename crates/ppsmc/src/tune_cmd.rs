@@ -228,7 +228,21 @@ pub fn run(scenario: &str, o: &TuneOptions, out: Option<&Path>) -> Result<u8, Fa
             c.statement(true)
         );
     }
-    if let Some(c) = rep.condition("u_bound_within_limit", None)
+    if let Some(st) = &res.certificate {
+        if st.certified {
+            println!(
+                "  certified: `ppsmc check` exits 0 on this design: envelope certified at the initial condition(s) under |u| <= u_max (tube bound U <= u_max; {} candidate(s) tried)",
+                st.tried
+            );
+        } else {
+            println!(
+                "  not certified: none of the {} best distinct candidates of the search has a tube bound U <= u_max = {} (the smallest found: U = {}), so no design in this search space passes `ppsmc check` at the limit; the envelope under saturation rests on simulation (nominal and robustness runs, `ppsmc falsify`).",
+                st.tried,
+                res.u_max.map_or("-".into(), |u| crate::format::fmt3(u)),
+                crate::format::fmt3(st.best_u)
+            );
+        }
+    } else if let Some(c) = rep.condition("u_bound_within_limit", None)
         && !c.holds
     {
         println!(

@@ -205,9 +205,86 @@ pub struct TuneOutcome {
     pub robustness: Option<RobustnessReport>,
     /// Wall-clock seconds of the final robustness check.
     pub robustness_seconds: f64,
+    /// The tube certificate under the actuator limit (second-order tube laws with a
+    /// limit): whether the chosen design is certified, and how many candidates were tried.
+    pub certificate: Option<CertifyStage>,
     /// The tuned scenario.
     #[serde(skip)]
     pub file: ScenarioFile,
+}
+
+/// The certify stage: the best candidates, in order, tried against the tube
+/// certificate (`u_bound_within_limit` with the interval command bound) at every
+/// feasible initial condition.
+#[derive(Debug, Clone, Serialize)]
+pub struct CertifyStage {
+    /// Distinct candidates tried.
+    pub tried: usize,
+    /// Whether the chosen design is certified under |u| <= u_max.
+    pub certified: bool,
+    /// The smallest tube bound U found among the tried candidates (the largest over
+    /// its initial conditions), next to u_max.
+    pub best_u: f64,
+}
+
+/// Candidates the certify stage may try.
+const CERTIFY_CANDIDATES: usize = 40;
+
+/// The tube bound of `spec` at every x0 (the largest), with early decision at u_max.
+fn tube_u(sp: &Space<'_>, spec: &ControllerSpec, u_max: f64) -> Option<f64> {
+    let def = ControllerDef {
+        key: "certified".into(),
+        label: String::new(),
+        spec: spec.clone(),
+    };
+    let mut worst = 0.0_f64;
+    for x in &sp.x0s {
+        let d = Design::new(sp.scn, &def, *x).ok()?;
+        let b = analysis::command_bound(sp.scn, &d, (x[0], x[0]), (x[1], x[1]), Some(u_max))?;
+        worst = worst.max(if b.peak < 1.0 { b.upper } else { f64::INFINITY });
+        if worst > u_max {
+            break;
+        }
+    }
+    Some(worst)
+}
+
+/// The first candidate (best first) that the tube certifies under u_max.
+fn certify<'c>(
+    sp: &Space<'_>,
+    cands: &'c [Cand],
+    u_max: f64,
+) -> Option<(Option<&'c Cand>, CertifyStage)> {
+    let mut tried: Vec<&Cand> = Vec::new();
+    let mut best_u = f64::INFINITY;
+    for c in cands {
+        if tried.len() >= CERTIFY_CANDIDATES {
+            break;
+        }
+        if tried
+            .iter()
+            .any(|t| t.law == c.law && dist(&t.x, &c.x) < 0.02)
+        {
+            continue;
+        }
+        tried.push(c);
+        let u = tube_u(sp, &sp.spec(c.law, &c.x), u_max)?;
+        best_u = best_u.min(u);
+        if u <= u_max {
+            let st = CertifyStage {
+                tried: tried.len(),
+                certified: true,
+                best_u,
+            };
+            return Some((Some(c), st));
+        }
+    }
+    let st = CertifyStage {
+        tried: tried.len(),
+        certified: false,
+        best_u,
+    };
+    Some((None, st))
 }
 
 /// What the search found for one law.
@@ -376,6 +453,7 @@ pub fn tune(scn: &Scenario, src: &ScenarioFile, o: &TuneOptions) -> Result<TuneO
         filter: None,
         robustness: None,
         robustness_seconds: 0.0,
+        certificate: None,
         file: src.clone(),
     };
     let Some(first) = res.cands.first() else {
@@ -389,7 +467,20 @@ pub fn tune(scn: &Scenario, src: &ScenarioFile, o: &TuneOptions) -> Result<TuneO
     };
     let (chosen, n) = choose(&sp, &res.cands, o);
     evaluations += n;
-    let best = chosen.map_or(first, |(c, _)| c);
+    let mut best = chosen.map_or(first, |(c, _)| c);
+    let mut filter = chosen.map(|(_, p)| (o.filter_runs, p));
+    if let Some(u) = u_max
+        && let Some((cert, stage)) = certify(&sp, &res.cands, u)
+    {
+        if let Some(c) = cert
+            && !std::ptr::eq(c, best)
+        {
+            // The short robustness check was about another candidate.
+            best = c;
+            filter = None;
+        }
+        out.certificate = Some(stage);
+    }
     let spec = sp.spec(best.law, &best.x);
     let t_rob = Instant::now();
     let robustness = (o.robust_runs > 0).then(|| {
@@ -407,7 +498,7 @@ pub fn tune(scn: &Scenario, src: &ScenarioFile, o: &TuneOptions) -> Result<TuneO
     out.spec = spec;
     out.evaluations = evaluations;
     out.feasible = res.cands.len();
-    out.filter = chosen.map(|(_, p)| (o.filter_runs, p));
+    out.filter = filter;
     out.robustness = robustness;
     Ok(out)
 }
