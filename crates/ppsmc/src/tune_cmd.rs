@@ -82,10 +82,18 @@ pub fn tuned_text(scn: &Scenario, o: &TuneOptions, res: &TuneOutcome) -> anyhow:
             r.seed, r.passed, r.runs, r.worst_j_peak, r.worst_peak_u
         );
     }
-    let _ = writeln!(
-        h,
-        "# `ppsmc check` on this file lists the theory's conditions; its command bound is conservative, so the envelope at the actuator limit rests on simulation."
-    );
+    let note = match &res.certificate {
+        Some(st) if st.certified => {
+            "# `ppsmc check` on this file certifies the envelope under the actuator limit (tube bound U <= u_max, exit 0)."
+        }
+        Some(_) => {
+            "# `ppsmc check` on this file lists the theory's conditions; the tube bound on the command exceeds u_max, so the envelope at the actuator limit rests on simulation."
+        }
+        None => {
+            "# `ppsmc check` on this file lists the theory's conditions; its command bound is conservative, so the envelope at the actuator limit rests on simulation."
+        }
+    };
+    let _ = writeln!(h, "{note}");
     let body = toml::to_string(&res.file).context("serialising the tuned scenario")?;
     Ok(format!("{h}{body}"))
 }
@@ -238,7 +246,7 @@ pub fn run(scenario: &str, o: &TuneOptions, out: Option<&Path>) -> Result<u8, Fa
             println!(
                 "  not certified: none of the {} best distinct candidates of the search has a tube bound U <= u_max = {} (the smallest found: U = {}), so no design in this search space passes `ppsmc check` at the limit; the envelope under saturation rests on simulation (nominal and robustness runs, `ppsmc falsify`).",
                 st.tried,
-                res.u_max.map_or("-".into(), |u| crate::format::fmt3(u)),
+                res.u_max.map_or("-".into(), crate::format::fmt3),
                 crate::format::fmt3(st.best_u)
             );
         }

@@ -43,9 +43,31 @@ fn beats_monte_carlo_on_the_certified_design() {
     assert!(rep.worst.j_peak > rep.monte_carlo.worst.j_peak);
 }
 
+/// Falsifies `scn` (controller 0) inside its certified set around [2, -0.3] under
+/// `u_max`: no exit, J_peak within the tube's P, the command within the limit.
+fn no_exit_inside_certified_set(scn: &Scenario, u_max: f64) {
+    let d = Design::new(scn, &scn.controllers[0], scn.initial[0]).unwrap();
+    let x0 = [2.0, -0.3];
+    let r = certified_set(scn, &d, x0, u_max).unwrap().radius.unwrap();
+    let (e1, e2) = ([x0[0] - r, x0[0] + r], [x0[1] - r, x0[1] + r]);
+    let b = command_bound(scn, &d, (e1[0], e1[1]), (e2[0], e2[1]), None).unwrap();
+    let opts = FalsifyOptions {
+        budget: 200,
+        e1: Some(e1),
+        e2: Some(e2),
+        ..FalsifyOptions::default()
+    };
+    let rep = falsify(scn, &opts, &quiet).unwrap();
+    assert!(
+        !rep.worst.left_envelope && rep.worst.j_peak <= b.peak,
+        "{:?} {b:?}",
+        rep.worst
+    );
+    assert!(rep.worst.peak_u <= u_max && b.upper <= u_max * (1.0 + crate::analysis::REL_TOL));
+}
+
 /// Where `check` certifies a set under the actuator limit (the certified design with
-/// u_max = 9), the search inside that set finds no exit and never passes the tube's
-/// bound on |e1|/rho.
+/// u_max = 9), the search inside that set finds no exit.
 #[test]
 fn finds_no_exit_inside_a_certified_set() {
     let text = std::fs::read_to_string(concat!(
@@ -54,23 +76,16 @@ fn finds_no_exit_inside_a_certified_set() {
     ))
     .unwrap()
     .replace("u_max = 6.097", "u_max = 9.0");
-    let scn = Scenario::from_text(&text, "u9.toml").unwrap();
-    let d = Design::new(&scn, &scn.controllers[0], scn.initial[0]).unwrap();
-    let x0 = [2.0, -0.3];
-    let r = certified_set(&scn, &d, x0, 9.0).unwrap().radius.unwrap();
-    let (e1, e2) = ([x0[0] - r, x0[0] + r], [x0[1] - r, x0[1] + r]);
-    let b = command_bound(&scn, &d, (e1[0], e1[1]), (e2[0], e2[1]), None).unwrap();
-    let opts = FalsifyOptions {
-        budget: 200,
-        e1: Some(e1),
-        e2: Some(e2),
-        ..FalsifyOptions::default()
-    };
-    let rep = falsify(&scn, &opts, &quiet).unwrap();
-    assert!(
-        !rep.worst.left_envelope && rep.worst.j_peak <= b.peak,
-        "{:?} {b:?}",
-        rep.worst
-    );
-    assert!(rep.worst.peak_u <= 9.0);
+    no_exit_inside_certified_set(&Scenario::from_text(&text, "u9.toml").unwrap(), 9.0);
+}
+
+/// The shipped design that `check` certifies at u_max = 6.097: no exit inside its set.
+#[test]
+fn finds_no_exit_inside_the_shipped_certified_set() {
+    let scn = scenario::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/examples/paper-second-order-tube-certified.toml"
+    ))
+    .unwrap();
+    no_exit_inside_certified_set(&scn, 6.097);
 }

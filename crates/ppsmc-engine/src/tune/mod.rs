@@ -227,8 +227,27 @@ pub struct CertifyStage {
     pub best_u: f64,
 }
 
+/// The first `limit` candidates (in order) that differ from every earlier one returned
+/// (another law, or a distance >= 0.02 in the unit cube).
+fn distinct(cands: &[Cand], limit: usize) -> impl Iterator<Item = &Cand> {
+    let mut kept: Vec<&Cand> = Vec::new();
+    cands
+        .iter()
+        .filter(move |c| {
+            let new = kept.len() < limit
+                && !kept
+                    .iter()
+                    .any(|t| t.law == c.law && dist(&t.x, &c.x) < 0.02);
+            if new {
+                kept.push(c);
+            }
+            new
+        })
+        .take(limit)
+}
+
 /// Candidates the certify stage may try.
-const CERTIFY_CANDIDATES: usize = 40;
+const CERTIFY_CANDIDATES: usize = 200;
 
 /// The tube bound of `spec` at every x0 (the largest), with early decision at u_max.
 fn tube_u(sp: &Space<'_>, spec: &ControllerSpec, u_max: f64) -> Option<f64> {
@@ -255,24 +274,15 @@ fn certify<'c>(
     cands: &'c [Cand],
     u_max: f64,
 ) -> Option<(Option<&'c Cand>, CertifyStage)> {
-    let mut tried: Vec<&Cand> = Vec::new();
+    let mut tried = 0;
     let mut best_u = f64::INFINITY;
-    for c in cands {
-        if tried.len() >= CERTIFY_CANDIDATES {
-            break;
-        }
-        if tried
-            .iter()
-            .any(|t| t.law == c.law && dist(&t.x, &c.x) < 0.02)
-        {
-            continue;
-        }
-        tried.push(c);
+    for c in distinct(cands, CERTIFY_CANDIDATES) {
+        tried += 1;
         let u = tube_u(sp, &sp.spec(c.law, &c.x), u_max)?;
         best_u = best_u.min(u);
         if u <= u_max {
             let st = CertifyStage {
-                tried: tried.len(),
+                tried,
                 certified: true,
                 best_u,
             };
@@ -280,7 +290,7 @@ fn certify<'c>(
         }
     }
     let st = CertifyStage {
-        tried: tried.len(),
+        tried,
         certified: false,
         best_u,
     };
@@ -386,19 +396,10 @@ fn choose<'c>(
     }
     let scn = sp.scn;
     let ro = RobustnessOptions::for_scenario(scn, o.filter_runs, o.seed.wrapping_add(1 << 32));
-    let mut tried: Vec<&Cand> = Vec::new();
+    let mut tried = 0;
     let mut best_tried: Option<(&Cand, usize)> = None;
-    for c in cands {
-        if tried.len() >= o.filter_candidates {
-            break;
-        }
-        if tried
-            .iter()
-            .any(|t| t.law == c.law && dist(&t.x, &c.x) < 0.02)
-        {
-            continue;
-        }
-        tried.push(c);
+    for c in distinct(cands, o.filter_candidates) {
+        tried += 1;
         let rep = robustness_spec(scn, &sp.spec(c.law, &c.x), &ro);
         if best_tried.is_none_or(|(_, p)| rep.passed > p) {
             best_tried = Some((c, rep.passed));
@@ -407,7 +408,7 @@ fn choose<'c>(
             break;
         }
     }
-    (best_tried, tried.len() * o.filter_runs)
+    (best_tried, tried * o.filter_runs)
 }
 
 /// Tunes scenario `scn` (see the module docs).

@@ -66,8 +66,9 @@ pub(super) fn condition_detail(c: &analysis::Condition) -> String {
         (_, Facts::TIn { inner: InnerLaw::Gaussian { .. } }) => "the Gaussian corollary's settling bound (with the tube width eps; the paper prints eps0, PAPER-NOTES item 5) must fall within the horizon; none exists unless Lambda sqrt(pi/2) > dbar".into(),
         (ConditionId::SurfaceInvariance, _) => "Psi(xi) = e1/rho, so s = e2 + (c/rho) e1 is a linear time-varying surface; on s = 0, d/dt(e1/rho) = -(c + rho')(e1/rho)/rho grows while c < -rho'(t)".into(),
         (_, Facts::Envelope { .. }) => envelope_detail(&c.facts),
-        (_, Facts::UBound { kind, certified, sampled, .. }) => {
-            u_bound_detail(kind, certified, sampled, c.holds) + &tube_detail(&c.facts, c.holds)
+        (_, Facts::UBound { kind, certified, sampled, u_lower, .. }) => {
+            let tube = u_lower.is_some();
+            u_bound_detail(kind, certified, (sampled, tube), c.holds) + &tube_detail(&c.facts, c.holds)
         }
         _ => String::new(),
     }
@@ -206,16 +207,28 @@ fn tube_detail(facts: &Facts, holds: bool) -> String {
     )
 }
 
-fn u_bound_detail(kind: LawKind, certified: bool, sampled: bool, holds: bool) -> String {
+/// `sampled_tube`: whether f and g were sampled, and whether U comes from the tube.
+fn u_bound_detail(
+    kind: LawKind,
+    certified: bool,
+    sampled_tube: (bool, bool),
+    holds: bool,
+) -> String {
+    let (sampled, tube) = sampled_tube;
     if !certified {
         return "no certified state bound, so no bound on the command; saturation may be active and the envelope is verified by simulation only".into();
     }
     format!(
-        "the largest |u| the law can ask for on the certified set (|e1| <= rho P, |e2| <= {}, |s| <= S){}. {}",
+        "the largest |u| the law can ask for on the certified set (|e1| <= rho P, |e2| <= {}, |s| <= S){}{}. {}",
         match kind {
             LawKind::PpfBarrier => "S + c Xi",
             LawKind::PpfAsWritten => "S + c P",
             _ => "-",
+        },
+        if tube {
+            ""
+        } else {
+            ", a conservative box bound"
         },
         if sampled {
             "; f and g of the expression plant sampled on a grid, not a proof"
