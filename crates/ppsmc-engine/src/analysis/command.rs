@@ -462,7 +462,7 @@ pub fn certified_set(scn: &Scenario, d: &Design, x0: [f64; 2], u_max: f64) -> Op
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::{Probe, certificate};
+    use crate::analysis::{Probe, certificate_with_tube};
     use crate::scenario::{self, Scenario};
 
     /// The certified scenario's text with `from` replaced by `to`.
@@ -508,7 +508,7 @@ mod tests {
             u_sim <= b.upper && j_sim <= b.peak && b.peak < 1.0,
             "{b:?} {u_sim} {j_sim}"
         );
-        let cert = certificate(&scn, &d, x0);
+        let cert = certificate_with_tube(&scn, &d, x0);
         assert!(b.upper < cert.u_box / 100.0 && cert.u_bound == b.upper);
         let set = certified_set(&scn, &d, [x0[0], x0[1]], 6.097).unwrap();
         assert!(set.radius.is_none() && set.at_point.upper > 6.097);

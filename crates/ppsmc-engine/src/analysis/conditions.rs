@@ -2,7 +2,7 @@
 //! gain conditions, the tube and its residual set, and the certificates with the
 //! command bound; and the least gains for which the gain conditions hold.
 
-use super::design::{Certificate, Design, certificate};
+use super::design::{Certificate, Design, certificate, certificate_with_tube};
 use super::types::{Condition, ConditionId as Id, Facts, Relation};
 use super::{AnalysisError, x0_vec};
 use crate::scenario::{ControllerDef, Scenario};
@@ -135,13 +135,31 @@ pub struct ControllerAnalysis {
 /// The conditions of controller `def` of `scn` (every condition but `initial_feasible`),
 /// without simulating.
 pub fn conditions(scn: &Scenario, def: &ControllerDef) -> Result<Vec<Condition>, AnalysisError> {
-    Ok(analyse_controller(scn, def)?.conditions)
+    Ok(analyse(scn, def, true)?.conditions)
+}
+
+/// [`conditions`] with the static certificates only (no interval tube: P and U as the
+/// box bounds give them), for filters that evaluate many candidates (tune).
+pub fn static_conditions(
+    scn: &Scenario,
+    def: &ControllerDef,
+) -> Result<Vec<Condition>, AnalysisError> {
+    Ok(analyse(scn, def, false)?.conditions)
 }
 
 /// The conditions of controller `def` of `scn` and what they are built from.
 pub fn analyse_controller(
     scn: &Scenario,
     def: &ControllerDef,
+) -> Result<ControllerAnalysis, AnalysisError> {
+    analyse(scn, def, true)
+}
+
+/// [`analyse_controller`], with the tube or with the static certificates only.
+fn analyse(
+    scn: &Scenario,
+    def: &ControllerDef,
+    tube: bool,
 ) -> Result<ControllerAnalysis, AnalysisError> {
     let feasible = feasible_initial(scn);
     let probe_x0 = feasible
@@ -166,7 +184,7 @@ pub fn analyse_controller(
     let mut points = Vec::new();
     for x0 in feasible {
         let d = Design::new(scn, def, x0)?;
-        let (p, conds) = point(scn, d, x0);
+        let (p, conds) = point(scn, d, x0, tube);
         let xv = Some(x0_vec(scn, &x0));
         conditions.extend(conds.into_iter().map(|c| c.on(key, xv.clone())));
         points.push(p);
@@ -304,7 +322,7 @@ fn s0_of(scn: &Scenario, d: &Design, x0: &State) -> f64 {
 /// The conditions of design `d` that depend on x0 (`k0_outer` and
 /// `outer_boundary_layer` of the first-order law, `envelope_certificate`,
 /// `u_bound_within_limit`) and its certificate.
-fn point(scn: &Scenario, d: Design, x0: State) -> (Point, Vec<Condition>) {
+fn point(scn: &Scenario, d: Design, x0: State, tube: bool) -> (Point, Vec<Condition>) {
     let cfg = *d.cfg();
     let eps = cfg.eps;
     let (dbar_out, dbar_out_name) = dbar_out(scn, &x0, eps);
@@ -335,7 +353,11 @@ fn point(scn: &Scenario, d: Design, x0: State) -> (Point, Vec<Condition>) {
             ));
         }
     }
-    let cert = certificate(scn, &d, x0);
+    let cert = if tube {
+        certificate_with_tube(scn, &d, x0)
+    } else {
+        certificate(scn, &d, x0)
+    };
     let s0 = s0_of(scn, &d, &x0);
     if d.kind != LawKind::NonPpf {
         v.push(envelope(&d, &cert, s0, (dbar_out, dbar_out_name), scn));

@@ -246,7 +246,8 @@ pub struct Certificate {
     pub radius: Option<f64>,
 }
 
-/// The certificate of `d` (controller of `scn`) from x0 (inside the envelope).
+/// The static certificate of `d` (controller of `scn`) from x0 (inside the envelope):
+/// S, Xi, P and the box bound U, without the tube (cheap: tune's filter uses it).
 pub fn certificate(scn: &Scenario, d: &Design, x0: State) -> Certificate {
     let ppf = &scn.ppf;
     let rho0 = ppf.rho0();
@@ -308,6 +309,13 @@ pub fn certificate(scn: &Scenario, d: &Design, x0: State) -> Certificate {
         cert.u_box = u;
         cert.u_sampled = sampled;
     }
+    cert
+}
+
+/// [`certificate`] with the interval tube's P and U (and the certified set under the
+/// actuator limit) where the law has a tube: what `check` reports.
+pub fn certificate_with_tube(scn: &Scenario, d: &Design, x0: State) -> Certificate {
+    let mut cert = certificate(scn, d, x0);
     if cert.s_bound.is_finite() {
         tighten(scn, d, x0, &mut cert);
     }

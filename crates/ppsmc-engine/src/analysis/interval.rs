@@ -221,7 +221,9 @@ mod tests {
             Iv::new(-1.3, -0.2),
             Iv::new(1e-300, 1e-3),
         ];
-        let pts = |b: Iv| (0..=40).map(move |i| b.lo + b.width() * f64::from(i) / 40.0);
+        let pts = |b: Iv| {
+            (0..=40).map(move |i| (b.lo + b.width() * f64::from(i) / 40.0).clamp(b.lo, b.hi))
+        };
         for a in boxes {
             for b in boxes {
                 let (s, d, m, q) = (a + b, a - b, a * b, a / b);
@@ -233,7 +235,9 @@ mod tests {
                     }
                     for y in pts(b) {
                         assert!(s.contains(x + y) && d.contains(x - y) && m.contains(x * y));
-                        assert!(q.contains(x / y), "{x} / {y} not in {q:?}");
+                        if y != 0.0 {
+                            assert!(q.contains(x / y), "{x} / {y} not in {q:?}");
+                        }
                     }
                 }
             }

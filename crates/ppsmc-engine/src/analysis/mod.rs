@@ -75,9 +75,13 @@
 //!
 //! with |f| <= wn^2 |e1| + 2 zeta wn |e2| for the oscillator (f = 0, g = 1 for the
 //! integrator); for expression plants f and g are sampled on a grid of the certified
-//! box (reported as sampled, not a proof). The bound is conservative (a box, not the
-//! reachable set; sup of each term separately): for the paper's u_max it fails, which
-//! says that saturation cannot be excluded by this argument, not that it happens.
+//! box (reported as sampled, not a proof). The box bound is conservative (a box, not
+//! the reachable set; sup of each term separately). For the second-order barrier and
+//! as-written laws on the integrator or oscillator, U and P are the smaller of that and
+//! the tube bound of [`command_bound`] (an interval tube of every trajectory from x0,
+//! bounded by branch and bound; docs/certificates.md), and [`certified_set`] gives the
+//! largest box of initial conditions around x0 from which the command never reaches
+//! u_max (saturation never acts, so the certificate holds under the limit).
 //!
 //! # Bounds
 //!
@@ -123,9 +127,12 @@ pub use bounds::{Probe, ProbedRun, run_bounds, run_summary, simulate_point};
 pub use command::{CertifiedSet, CommandBound, REL_TOL, certified_set, command_bound};
 pub use conditions::{
     ControllerAnalysis, Point, analyse_controller, conditions, dbar_in, dbar_out, feasibility,
-    feasible_initial, least_gaussian_lambda, least_k0, least_mixed_inner,
+    feasible_initial, least_gaussian_lambda, least_k0, least_mixed_inner, static_conditions,
 };
-pub use design::{Certificate, Design, barrier_xi_root, certificate, model_bound, sigma, u_bound};
+pub use design::{
+    Certificate, Design, barrier_xi_root, certificate, certificate_with_tube, model_bound, sigma,
+    u_bound,
+};
 pub use interval::Iv;
 pub use report::{CheckReport, ReportItem};
 pub use types::{

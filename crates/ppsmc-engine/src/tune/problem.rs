@@ -189,7 +189,7 @@ impl Space<'_> {
             spec: spec.clone(),
         };
         let mixed = self.mixed();
-        analysis::conditions(self.scn, &def)
+        analysis::static_conditions(self.scn, &def)
             .is_ok_and(|cs| cs.iter().filter(|c| enforced(c.id, mixed)).all(|c| c.holds))
     }
 
