@@ -10,6 +10,7 @@ pub mod analysis;
 pub mod api;
 pub mod deploy_theory;
 pub mod error;
+pub mod falsify;
 pub mod montecarlo;
 pub mod output;
 pub mod reproduce;
