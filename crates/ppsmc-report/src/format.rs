@@ -12,7 +12,7 @@
 /// decimals (`1.000e-4`, `2.500e6`) when |v| < 1e-3 or |v| >= 1e6.
 ///
 /// ```
-/// use ppsmc::format::fmt3;
+/// use ppsmc_report::format::fmt3;
 /// assert_eq!(fmt3(6.097), "6.097");
 /// assert_eq!(fmt3(0.0), "0");
 /// assert_eq!(fmt3(1e-4), "1.000e-4");
@@ -56,7 +56,7 @@ pub fn num(v: Option<f64>) -> String {
 /// legend values).
 ///
 /// ```
-/// use ppsmc::format::sig;
+/// use ppsmc_report::format::sig;
 /// assert_eq!(sig(1234.56, 4), "1235");
 /// assert_eq!(sig(123456.0, 4), "1.23e5");
 /// assert_eq!(sig(-0.0, 4), "0");
@@ -105,7 +105,7 @@ pub fn fixed_or(v: Option<f64>, decimals: usize, none: &str) -> String {
 /// Time intervals as `[t0, t1] s`, 3 decimals, joined by `, ` (empty for none).
 ///
 /// ```
-/// use ppsmc::format::intervals;
+/// use ppsmc_report::format::intervals;
 /// assert_eq!(intervals(&[[0.2411, 2.188], [3.0, 4.0]]), "[0.241, 2.188] s, [3.000, 4.000] s");
 /// assert_eq!(intervals(&[]), "");
 /// ```
