@@ -19,6 +19,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RunResult>()?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(check, m)?)?;
     Ok(())
 }
 
@@ -268,5 +269,17 @@ fn sweep<'py>(
     d.set_item("sweep", to_python(py, &table.manifest)?)?;
     d.set_item("threads", table.threads)?;
     d.set_item("seconds", table.seconds)?;
+    Ok(d)
+}
+
+/// `ppsmc check SCENARIO --json` as a dict: every condition and bound of the theory next
+/// to a simulation (the layout of `check --json`), computed without the GIL.
+#[pyfunction]
+fn check<'py>(py: Python<'py>, scenario: &Scenario) -> PyResult<Bound<'py, PyAny>> {
+    let rep = py
+        .detach(|| ppsmc_report::check::evaluate(&scenario.scn))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let d = to_python(py, &rep)?;
+    d.set_item("exit_code", rep.exit_code())?;
     Ok(d)
 }

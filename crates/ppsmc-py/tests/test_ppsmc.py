@@ -294,3 +294,12 @@ def test_to_pandas():
     assert list(df.columns) == TRACE_COLUMNS
     with pytest.raises(KeyError, match="non_ppf"):
         res.trace("nope")
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=stem)
+def test_check_equals_the_cli_check_json(path):
+    out = subprocess.run([cli(), "check", path, "--json"], capture_output=True)
+    want = json.loads(out.stdout)
+    got = ppsmc.check(ppsmc.load(path))
+    assert got.pop("exit_code") == out.returncode
+    assert got == want

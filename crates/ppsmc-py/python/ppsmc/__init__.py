@@ -6,8 +6,8 @@ sweeps and the control laws, on the Rust engine of the ``ppsmc`` command.
 >>> sorted(res.metrics)
 ['non_ppf', 'ppf']
 
-``ppsmc.check`` (the ``check --json`` analysis) is coming: it is being moved into the
-engine library.
+``ppsmc.check(scenario)`` gives the ``check --json`` report as a dict (plus its
+``exit_code``).
 """
 
 from ._ppsmc import (
@@ -16,6 +16,7 @@ from ._ppsmc import (
     ScenarioError,
     StepError,
     __version__,
+    check,
     load,
     sweep,
 )
@@ -27,6 +28,7 @@ __all__ = [
     "ScenarioError",
     "StepError",
     "__version__",
+    "check",
     "laws",
     "load",
     "sweep",

@@ -72,6 +72,11 @@ class Result:
     def to_pandas(self, name: str) -> Any:
         """The trace as a pandas DataFrame (needs pandas)."""
 
+def check(scenario: Scenario) -> Dict[str, Any]:
+    """The ``ppsmc check SCENARIO --json`` report as a dict (``setup``, ``conditions``,
+    ``bounds``, ``runs``, ...) plus ``exit_code`` (0: every condition holds and no bound is
+    broken, 1 otherwise), computed without the GIL."""
+
 def load(path_or_name: Union[str, "PathLike[str]"]) -> Scenario:
     """A scenario file or a built-in scenario name, as ``ppsmc run NAME`` loads it."""
 
