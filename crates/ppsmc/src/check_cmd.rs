@@ -27,7 +27,10 @@ pub use ppsmc_report::check::*;
 /// docs, "Exit code".
 pub fn run(scenario: &str, json: bool) -> Result<u8, Failure> {
     let scn = scenario::load(scenario)?;
-    let rep = evaluate(&scn)?;
+    let rep = {
+        let _spinner = crate::progress::Spinner::new("checking: bounds and simulations");
+        evaluate(&scn)?
+    };
     if json {
         let text = serde_json::to_string_pretty(&rep).context("serialising the report")?;
         println!("{text}");

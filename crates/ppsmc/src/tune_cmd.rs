@@ -205,7 +205,11 @@ pub fn run(scenario: &str, o: &TuneOptions, out: Option<&Path>) -> Result<u8, Fa
         });
     }
     let t0 = Instant::now();
-    let res = tune(&scn, &src, o)?;
+    let res = {
+        let _spinner =
+            crate::progress::Spinner::new("tuning: searching gains and simulating candidates");
+        tune(&scn, &src, o)?
+    };
     let elapsed = t0.elapsed().as_secs_f64();
     println!(
         "ppsmc tune {}: objective {}, u_max = {}, {} simulations in {:.2} s on {} threads",
