@@ -267,3 +267,14 @@ fn a_negative_u_max_is_parsed_and_refused_by_name() {
         "{err}"
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn devices_are_refused_at_once_as_scenario_and_sweep_files() {
+    for cmd in ["run", "check", "sweep"] {
+        let o = common::bin().args([cmd, "/dev/zero"]).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{cmd}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("is not a regular file"), "{cmd}: {err}");
+    }
+}

@@ -35,7 +35,7 @@ impl Sweep {
     /// Reads and validates a sweep file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let source = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+        let text = crate::scenario::read_input_file(path, &source).map_err(|e| ScenarioError {
             source_name: source.clone(),
             key: None,
             line: None,
@@ -157,7 +157,7 @@ fn base_text(
     let p = dir
         .map(|d| d.join(&file.base))
         .unwrap_or_else(|| PathBuf::from(&file.base));
-    let t = std::fs::read_to_string(&p).map_err(|e| {
+    let t = crate::scenario::read_input_file(&p, &p.display().to_string()).map_err(|e| {
         ctx.err(
             &["base"],
             format!(
