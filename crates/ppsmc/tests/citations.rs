@@ -116,7 +116,12 @@ fn every_cited_file_and_paper_notes_anchor_exists() {
 #[test]
 fn nothing_cites_notes_outside_the_repository() {
     for (name, text) in texts() {
-        for word in ["PAPER-NOTES", "../shared", "shared/paper"] {
+        // Spelled in pieces so that this file does not cite them itself.
+        for word in [
+            concat!("PAPER", "-NOTES"),
+            concat!("..", "/shared"),
+            concat!("shared", "/paper"),
+        ] {
             assert!(!text.contains(word), "{name} cites {word}");
         }
     }

@@ -94,7 +94,7 @@ fn reproduce_writes_every_file_and_reports_the_papers_failures() {
         5,
         "{report}"
     );
-    assert!(!report.contains("PAPER-NOTES"), "{report}");
+    assert!(!report.contains(concat!("PAPER", "-NOTES")), "{report}");
     assert!(report.contains("x0 = 4 not simulated"));
     assert!(report.contains("x0 = 4.5 not simulated"));
     let csv = std::fs::read_to_string(out.join("traces/table1_non_ppf.csv")).unwrap();
