@@ -4,8 +4,7 @@
 //! above; the bindings only convert values and errors.
 
 use crate::error::{Error, Result};
-use crate::run::{MAX_TRACE_STEPS, check_unique_outputs};
-use crate::scenario::{Scenario, ScenarioError};
+use crate::scenario::Scenario;
 use crate::sweep::{Manifest, Progress, Summary, Sweep, SweepOptions, run_sweep};
 use indexmap::IndexMap;
 use ppsmc_core::prelude::*;
@@ -17,25 +16,8 @@ use std::path::Path;
 /// and at least one feasible initial condition. The same errors as `ppsmc run FILE`.
 pub fn scenario_for_run(text: &str, source: &str) -> Result<Scenario> {
     let scn = Scenario::from_text(text, source)?;
-    refuse_long_traces(source, &scn)?;
-    check_unique_outputs(source, &scn)?;
+    crate::run::check_runnable(source, &scn)?;
     Ok(scn)
-}
-
-/// The step limit of [`crate::run::load`] (the same message).
-fn refuse_long_traces(source: &str, scn: &Scenario) -> Result<(), ScenarioError> {
-    let steps = scn.sim.steps();
-    if steps <= MAX_TRACE_STEPS {
-        return Ok(());
-    }
-    Err(ScenarioError {
-        source_name: source.into(),
-        key: Some("sim.dt".into()),
-        line: None,
-        message: format!(
-            "t_end / dt = {steps} steps, but `ppsmc run` keeps and writes every step of every trace (about 100 bytes of memory and 200 bytes of CSV per step and controller), so it takes at most {MAX_TRACE_STEPS} steps; use a larger dt or a shorter t_end, or `ppsmc sweep`, which keeps only the metrics"
-        ),
-    })
 }
 
 /// One column of `runs.csv`, typed.

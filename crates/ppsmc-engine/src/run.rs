@@ -169,20 +169,28 @@ pub fn check_unique_outputs(scenario: &str, scn: &Scenario) -> Result<(), Scenar
 /// [`MAX_TRACE_STEPS`] steps and outputs that would collide ([`check_unique_outputs`]).
 pub fn load(scenario: &str) -> Result<Scenario> {
     let scn = scenario::load(scenario)?;
+    check_runnable(scenario, &scn)?;
+    Ok(scn)
+}
+
+/// The checks `ppsmc run` adds to a valid scenario (named `source` in errors): at most
+/// [`MAX_TRACE_STEPS`] steps per trace, and output names that do not collide.
+///
+/// # Errors
+/// A [`ScenarioError`] naming the key.
+pub fn check_runnable(source: &str, scn: &Scenario) -> Result<(), ScenarioError> {
     let steps = scn.sim.steps();
     if steps > MAX_TRACE_STEPS {
         return Err(ScenarioError {
-            source_name: scenario.into(),
+            source_name: source.into(),
             key: Some("sim.dt".into()),
             line: None,
             message: format!(
                 "t_end / dt = {steps} steps, but `ppsmc run` keeps and writes every step of every trace (about 100 bytes of memory and 200 bytes of CSV per step and controller), so it takes at most {MAX_TRACE_STEPS} steps; use a larger dt or a shorter t_end, or `ppsmc sweep`, which keeps only the metrics"
             ),
-        }
-        .into());
+        });
     }
-    check_unique_outputs(scenario, &scn)?;
-    Ok(scn)
+    check_unique_outputs(source, scn)
 }
 
 /// Runs every controller of a validated scenario on every feasible initial condition.

@@ -1,13 +1,12 @@
 //! `ppsmc reproduce`: the paper's Fig. 1, Fig. 2 and Table I as the equations give
 //! them, next to what the paper printed, with five of the paper's claims
-//! (docs/paper-notes.md) checked by the numbers of this run. The experiments are [`ppsmc_engine::reproduce`]'s (and
-//! the tuner's robustness check); this command writes `table1.md`, `table1.json`,
+//! (docs/paper-notes.md) checked by the numbers of this run. The experiments are
+//! [`ppsmc_engine::reproduce`]'s; this command writes `table1.md`, `table1.json`,
 //! `report.md`, the figures and the traces, and prints the tables.
 
 use crate::format::{self, fmt3};
 use crate::output::{write_atomic, write_json, write_trace};
 use crate::plots::{self, Series};
-use crate::tune::RobustnessReport;
 use anyhow::Result;
 use ppsmc_engine::reproduce::{
     Claim, Finding, FirstOrderCase, GaussianTin, METRIC_NAMES, Reading, Reproduction, TubeRun,
@@ -28,13 +27,7 @@ pub fn run(out: &Path) -> Result<()> {
     crate::output::create_out_dir(out)?;
     crate::output::create_out_dir(&out.join("traces"))?;
     let r = ppsmc_engine::reproduce::reproduce()?;
-    let robust = crate::tune::robustness(
-        &r.certified_scenario,
-        &r.certified,
-        ROBUSTNESS_RUNS,
-        ROBUSTNESS_SEED,
-    );
-    let md = write_table1(out, &r, &robust)?;
+    let md = write_table1(out, &r)?;
     write_traces(out, &r)?;
     write_figures(out, &r)?;
     write_atomic(&out.join("report.md"), report_text(&r, &md).as_bytes())?;
@@ -55,14 +48,14 @@ pub fn run(out: &Path) -> Result<()> {
 }
 
 /// Writes `table1.md` and `table1.json` and prints the tables; returns the markdown.
-fn write_table1(out: &Path, r: &Reproduction, robust: &RobustnessReport) -> Result<String> {
+fn write_table1(out: &Path, r: &Reproduction) -> Result<String> {
     let mut md = String::from(TABLE1_HEAD);
     md.push_str("Paper numbers next to what the equations give. Gain % = (non-PPF - PPF) / non-PPF; the paper gives none for J_peak and J_viol (it reports no violation for its PPF column), and ours there only compares two runs, which may both violate. The paper's peak |u| = 6.097 is the matched peak stated in its text, not a Table I entry.\n\n");
     for reading in &r.readings {
         md.push_str(&table_md(reading));
         print_table(reading);
     }
-    let robust_text = crate::tune::robustness_text(robust);
+    let robust_text = crate::tune::robustness_text(&r.robustness);
     let _ = writeln!(
         md,
         "### Robustness of the `certified` design\n\n```\n{robust_text}```\n"
@@ -70,10 +63,7 @@ fn write_table1(out: &Path, r: &Reproduction, robust: &RobustnessReport) -> Resu
     println!("\nCertified design, {robust_text}");
     write_atomic(&out.join("table1.md"), md.as_bytes())?;
     // Through a JSON value: its keys are sorted, as table1.json has always had them.
-    write_json(
-        &out.join("table1.json"),
-        &serde_json::to_value(r.table1(robust))?,
-    )?;
+    write_json(&out.join("table1.json"), &serde_json::to_value(r.table1())?)?;
     Ok(md)
 }
 

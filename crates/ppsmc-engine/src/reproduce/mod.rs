@@ -3,11 +3,12 @@
 //! claims of `docs/paper-notes.md` checked by the numbers of this run ([`claims`]). Everything is typed
 //! data; the `ppsmc` binary writes the tables, report, figures and traces.
 //!
-//! The robustness check of the certified design (Monte Carlo, [`ROBUSTNESS_RUNS`] runs
-//! from seed [`ROBUSTNESS_SEED`]) is not run here: it is the tuner's, and the binary
-//! passes its report to [`Reproduction::table1`].
+//! The certified design's robustness check is the tuner's ([`crate::tune::robustness`],
+//! [`ROBUSTNESS_RUNS`] runs from seed [`ROBUSTNESS_SEED`]), run here with the rest.
 
 pub mod claims;
+
+use crate::tune::RobustnessReport;
 
 use crate::error::{Error, Result};
 use crate::output::TableMetrics;
@@ -98,7 +99,7 @@ pub enum FirstOrderCase {
     },
 }
 
-/// Everything `ppsmc reproduce` computes (but the robustness check).
+/// Everything `ppsmc reproduce` computes.
 pub struct Reproduction {
     /// The built-in `paper-second-order` scenario (Fig. 2, Table I).
     pub second_order: Scenario,
@@ -122,6 +123,8 @@ pub struct Reproduction {
     pub first_order_cases: Vec<FirstOrderCase>,
     /// Five of the paper's claims, checked (docs/paper-notes.md#claims).
     pub claims: Vec<Claim>,
+    /// The certified design's robustness check.
+    pub robustness: RobustnessReport,
 }
 
 /// The paper's Table I metrics as JSON (`J_u`, `J_peak`, `J_viol`, `IAE`, `ISE`).
@@ -177,9 +180,9 @@ pub struct ReadingRecord<'a> {
 }
 
 /// `table1.json`: the paper's numbers, ours per reading, the certified design and its
-/// robustness report `R`.
+/// robustness report.
 #[derive(Debug, Clone, Serialize)]
-pub struct Table1<'a, R> {
+pub struct Table1<'a> {
     /// The paper's numbers.
     pub paper: PaperTable,
     /// Ours, per reading.
@@ -187,12 +190,12 @@ pub struct Table1<'a, R> {
     /// The certified design as written in its scenario file.
     pub certified_gains: &'a scenario::ControllerSpec,
     /// Its robustness check.
-    pub certified_robustness: &'a R,
+    pub certified_robustness: &'a RobustnessReport,
 }
 
 impl Reproduction {
-    /// The content of `table1.json`, with the robustness report of the certified design.
-    pub fn table1<'a, R: Serialize>(&'a self, robustness: &'a R) -> Table1<'a, R> {
+    /// The content of `table1.json`.
+    pub fn table1(&self) -> Table1<'_> {
         Table1 {
             paper: PaperTable {
                 non_ppf: PAPER_NON_PPF.into(),
@@ -210,7 +213,7 @@ impl Reproduction {
                 })
                 .collect(),
             certified_gains: &self.certified.spec,
-            certified_robustness: robustness,
+            certified_robustness: &self.robustness,
         }
     }
 }
@@ -344,7 +347,7 @@ fn readings(
     ]
 }
 
-/// Runs the paper's experiments (all but the robustness check) on the built-in
+/// Runs the paper's experiments on the built-in
 /// scenarios `paper-second-order`, `paper-second-order-certified` and
 /// `paper-first-order`, and checks five of the paper's claims.
 ///
@@ -377,6 +380,7 @@ pub fn reproduce() -> Result<Reproduction> {
         &ppf,
         &clamped.metrics,
     );
+    let robustness = crate::tune::robustness(&cert, &certified, ROBUSTNESS_RUNS, ROBUSTNESS_SEED);
     Ok(Reproduction {
         second_order: so,
         certified_scenario: cert,
@@ -389,6 +393,7 @@ pub fn reproduce() -> Result<Reproduction> {
         readings,
         first_order_cases,
         claims,
+        robustness,
     })
 }
 
@@ -426,9 +431,9 @@ mod tests {
         assert_eq!((simulated, r.first_order_cases.len()), (1, 3));
         assert_eq!(r.readings[1].ppf.j_viol, 0.0);
         assert!(r.readings[0].ppf.j_viol > 0.0);
-        let json = serde_json::to_value(r.table1(&"robustness")).unwrap();
+        let json = serde_json::to_value(r.table1()).unwrap();
         assert_eq!(json["paper"]["u_max"], PAPER_U_MAX);
         assert_eq!(json["readings"][2]["name"], "certified");
-        assert_eq!(json["certified_robustness"], "robustness");
+        assert_eq!(json["certified_robustness"]["runs"], ROBUSTNESS_RUNS);
     }
 }
