@@ -285,10 +285,70 @@ pub fn render(rep: &CheckReport) -> String {
         );
         let _ = writeln!(s, "         {}", c.detail);
     }
+    render_deployed(&mut s, rep);
     render_bounds(&mut s, rep);
     render_runs(&mut s, rep);
     render_summary(&mut s, rep);
     s
+}
+
+/// The deployed loop's part: which disturbance bound the conditions used, the
+/// mismatch's fixed point, the period condition, and what no bound covers.
+fn render_deployed(s: &mut String, rep: &CheckReport) {
+    if rep.deployed.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\nDeployed loop (docs/deployment.md)");
+    for d in &rep.deployed {
+        let _ = writeln!(s, "  [{}] conditions use {}", d.controller, d.bound_used);
+        if let Some(m) = &d.mismatch {
+            let params = m
+                .params_at
+                .iter()
+                .map(|(n, v)| format!(" {n} = {}", num(Some(*v))))
+                .collect::<String>();
+            let _ = writeln!(
+                s,
+                "    model mismatch: d_eff = d_max + sup |(f - f_hat) + (g - g_hat) u| = {} + {} = {} over |e1| <= {}, |e2| <= {}, |u| <= {} and {} plant(s) of the uncertainty box ({}; peak at y = {}, y' = {}, u = {}{params}); {}",
+                num(Some(m.d_max)),
+                num(Some(m.sup_mismatch)),
+                side(m.d_eff.is_finite().then_some(m.d_eff)),
+                num(Some(m.e1)),
+                num(Some(m.e2)),
+                side(m.u.is_finite().then_some(m.u)),
+                m.plants,
+                m.method,
+                num(Some(m.at[0])),
+                num(Some(m.at[1])),
+                num(Some(m.at[2])),
+                if m.closed {
+                    format!("the certificate under d_eff stays inside that box (fixed point in {} iteration(s))", m.iterations)
+                } else {
+                    "the certificate under d_eff does not stay inside any box tried, so d_eff is unbounded and every condition using it fails".into()
+                }
+            );
+        }
+        if let Some(f) = &d.sampling {
+            match (f.ts_max, d.sampling_not_covered) {
+                (_, Some(why)) => {
+                    let _ = writeln!(s, "    sampled control at ts = {} s: n/a ({why}): verified by simulation only", num(Some(f.ts)));
+                }
+                (Some(m), None) => {
+                    let _ = writeln!(s, "    sampled control: ts = {} s {} ts_max = {} s (condition sample_period_tube)", num(Some(f.ts)), if f.ts < m { "<" } else { ">=" }, num(Some(m)));
+                }
+                (None, None) => {
+                    let _ = writeln!(s, "    sampled control at ts = {} s: no ts_max (an unbounded term)", num(Some(f.ts)));
+                }
+            }
+        }
+        if !d.not_covered.is_empty() {
+            let _ = writeln!(
+                s,
+                "    not covered by any bound (n/a: verified by simulation only): {}",
+                d.not_covered.join("; ")
+            );
+        }
+    }
 }
 
 /// The label of a bound's status in the text report (6 characters).

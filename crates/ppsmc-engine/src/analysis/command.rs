@@ -90,7 +90,7 @@ struct Ctx {
 
 impl Ctx {
     fn new(scn: &Scenario, d: &Design) -> Option<Self> {
-        let (wn2, damp) = match &scn.plant {
+        let (wn2, damp) = match scn.model_plant() {
             BuiltPlant::Integrator(_) => (0.0, 0.0),
             BuiltPlant::Oscillator(p) => {
                 let (wn, z) = (p.0.wn(), p.0.zeta());
@@ -108,7 +108,7 @@ impl Ctx {
             c: d.c,
             wn2,
             damp,
-            d_max: scn.d_max,
+            d_max: scn.d_bound(),
             rho0: scn.ppf.rho0(),
             rho_inf: scn.ppf.rho_inf(),
             lambda: scn.ppf.lambda(),
@@ -572,7 +572,7 @@ mod tests {
             ("amplitude = 0.25", "amplitude = 0.0"),
             ("u_max = 6.097", "u_max = 100.0"),
         ]);
-        assert_eq!(scn.d_max, 0.0);
+        assert_eq!(scn.d_bound(), 0.0);
         let d = design(&scn);
         let x0 = scn.initial[0];
         let b = command_bound(&scn, &d, (x0[0], x0[0]), (x0[1], x0[1]), None).unwrap();

@@ -13,9 +13,9 @@ use ppsmc_sim::prelude::*;
 /// The disturbance bound the inner law must beat: dbar_xi(eps) (first order) or d_max.
 pub fn dbar_in(scn: &Scenario, eps: f64) -> f64 {
     if scn.order() == Order::First {
-        dbar_xi(eps, scn.d_max, scn.ppf.rho_inf())
+        dbar_xi(eps, scn.d_bound(), scn.ppf.rho_inf())
     } else {
-        scn.d_max
+        scn.d_bound()
     }
 }
 
@@ -45,9 +45,9 @@ pub fn dbar_out(scn: &Scenario, x0: &State, eps: f64) -> (f64, &'static str) {
         } else {
             "dbar_xi(eps)"
         };
-        (dbar_xi(xi0.max(eps), scn.d_max, scn.ppf.rho_inf()), name)
+        (dbar_xi(xi0.max(eps), scn.d_bound(), scn.ppf.rho_inf()), name)
     } else {
-        (scn.d_max, "d_max")
+        (scn.d_bound(), "d_max")
     }
 }
 
@@ -130,6 +130,9 @@ pub struct ControllerAnalysis {
     pub points: Vec<Point>,
     /// The disturbance bound of the inner law.
     pub dbar_in: f64,
+    /// The deployed loop's part (model mismatch, sampling), when the loop is not the
+    /// ideal one.
+    pub deployed: Option<super::deployed::DeployedFacts>,
 }
 
 /// The conditions of controller `def` of `scn` (every condition but `initial_feasible`),
@@ -157,6 +160,53 @@ pub fn analyse_controller(
 
 /// [`analyse_controller`], with the tube or with the static certificates only.
 fn analyse(
+    scn: &Scenario,
+    def: &ControllerDef,
+    tube: bool,
+) -> Result<ControllerAnalysis, AnalysisError> {
+    if super::deployed::is_ideal(scn) {
+        return analyse_on(scn, def, tube);
+    }
+    // The deployed loop: every condition on the effective scenario (d_eff, the model),
+    // plus the sample-period condition.
+    let (eff, mismatch) = super::deployed::effective(scn, def)?;
+    let mut a = analyse_on(&eff, def, tube)?;
+    if mismatch.is_some() {
+        for c in &mut a.conditions {
+            for side in [&mut c.lhs, &mut c.rhs] {
+                if side.name == "d_max" {
+                    side.name = "d_eff";
+                }
+            }
+            if let Facts::Residual { dbar_name, .. } | Facts::Envelope { dbar_out_name: dbar_name, .. } =
+                &mut c.facts
+                && *dbar_name == "d_max"
+            {
+                *dbar_name = "d_eff";
+            }
+        }
+    }
+    let mut facts = super::deployed::DeployedFacts {
+        controller: def.key.clone(),
+        bound_used: if mismatch.is_some() { "d_eff" } else { "d_max" },
+        mismatch,
+        sampling: None,
+        sampling_not_covered: None,
+        not_covered: super::deployed::not_covered(scn),
+    };
+    if let Some((cond, sf, why)) = super::deployed::sampling_condition(&eff, def)? {
+        facts.sampling = Some(sf);
+        facts.sampling_not_covered = why;
+        if let Some(c) = cond {
+            a.conditions.push(c.on(Some(def.key.as_str()), None));
+        }
+    }
+    a.deployed = Some(facts);
+    Ok(a)
+}
+
+/// [`analyse`] on a scenario whose `d_bound` and `model_plant` are the analysis's.
+fn analyse_on(
     scn: &Scenario,
     def: &ControllerDef,
     tube: bool,
@@ -193,6 +243,7 @@ fn analyse(
         conditions,
         points,
         dbar_in,
+        deployed: None,
     })
 }
 
@@ -204,7 +255,7 @@ fn gain_conditions_second(scn: &Scenario, d: &Design) -> Vec<Condition> {
         "eq:k0_outer_guideline (second-order case), thm:second_order",
         ("k0", cfg.k0),
         Relation::Gt,
-        ("d_max", scn.d_max),
+        ("d_max", scn.d_bound()),
         Facts::None,
     )];
     if d.sign != SignFn::Hard {
@@ -213,7 +264,7 @@ fn gain_conditions_second(scn: &Scenario, d: &Design) -> Vec<Condition> {
             "eq:Vdot_s second order with the sign's boundary layer",
             ("G_out(eps) sigma(eps)", d.h_out(cfg.eps)),
             Relation::Gt,
-            ("d_max", scn.d_max),
+            ("d_max", scn.d_bound()),
             Facts::OuterLayer {
                 sign: d.sign,
                 sigma_eps: d.sigma(cfg.eps),

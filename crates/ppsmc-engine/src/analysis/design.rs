@@ -186,7 +186,7 @@ pub fn barrier_xi_root(s: f64, c: f64, r: f64) -> f64 {
 /// sup |f| and inf |g| of the plant at time t over |e1| <= e1max, |e2| <= e2max, and
 /// whether they were sampled (expression plants) rather than bounded.
 pub fn model_bound(scn: &Scenario, t: f64, e1max: f64, e2max: f64) -> (f64, f64, bool) {
-    match &scn.plant {
+    match scn.model_plant() {
         BuiltPlant::Integrator(_) => (0.0, 1.0, false),
         BuiltPlant::Oscillator(p) => {
             let (wn, z) = (p.0.wn(), p.0.zeta());
@@ -272,7 +272,7 @@ pub fn certificate(scn: &Scenario, d: &Design, x0: State) -> Certificate {
     match d.kind {
         LawKind::FirstOrderPpf => {
             let xi_top = xi0.abs().max(eps);
-            let dbar = dbar_xi(xi_top, scn.d_max, ppf.rho_inf());
+            let dbar = dbar_xi(xi_top, scn.d_bound(), ppf.rho_inf());
             if d.h_out(eps) > dbar
                 && let Some(r) = d.r_star(dbar)
             {
@@ -287,7 +287,7 @@ pub fn certificate(scn: &Scenario, d: &Design, x0: State) -> Certificate {
                 LawKind::PpfBarrier => x0[1] + d.c * xi0,
                 _ => x0[1] + d.c * x0[0],
             };
-            if let Some(r) = d.r_star(scn.d_max) {
+            if let Some(r) = d.r_star(scn.d_bound()) {
                 cert.s_bound = s0.abs().max(r);
             }
             let s = cert.s_bound;
@@ -348,7 +348,7 @@ fn tighten(scn: &Scenario, d: &Design, x0: State, cert: &mut Certificate) {
 /// U: the bound on |u| over the certified set (see the module docs), and whether it
 /// relies on sampling an expression plant.
 pub fn u_bound(scn: &Scenario, d: &Design, cert: &Certificate) -> (f64, bool) {
-    let n = match scn.plant {
+    let n = match scn.model_plant() {
         BuiltPlant::Expr(_) => 200,
         _ => 2000,
     };

@@ -118,6 +118,7 @@
 mod bounds;
 mod command;
 mod conditions;
+pub mod deployed;
 mod design;
 mod interval;
 mod report;
@@ -214,8 +215,10 @@ pub fn evaluate(scn: &Scenario) -> Result<CheckReport, AnalysisError> {
     let mut conditions = feasibility(scn);
     let mut bounds = Vec::new();
     let mut runs = Vec::new();
+    let mut deployed = Vec::new();
     for def in &scn.controllers {
         let a = analyse_controller(scn, def)?;
+        deployed.extend(a.deployed.clone());
         conditions.extend(a.conditions);
         for p in &a.points {
             let run = simulate_point(scn, def, p, a.dbar_in)?;
@@ -229,6 +232,7 @@ pub fn evaluate(scn: &Scenario) -> Result<CheckReport, AnalysisError> {
         conditions,
         bounds,
         runs,
+        deployed,
     })
 }
 

@@ -29,6 +29,10 @@ pub struct CheckReport<C = Condition, B = Bound> {
     pub bounds: Vec<B>,
     /// The simulations behind the bounds.
     pub runs: Vec<RunSummary>,
+    /// The deployed loop's part of the analysis, one per controller (empty for the
+    /// ideal loop).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub deployed: Vec<super::deployed::DeployedFacts>,
 }
 
 impl<C, B> CheckReport<C, B> {
@@ -40,6 +44,7 @@ impl<C, B> CheckReport<C, B> {
             conditions: self.conditions.iter().map(fc).collect(),
             bounds: self.bounds.iter().map(fb).collect(),
             runs: self.runs.clone(),
+            deployed: self.deployed.clone(),
         }
     }
 }

@@ -89,6 +89,8 @@ pub enum ConditionId {
     EnvelopeCertificate,
     /// `u_bound_within_limit`: U <= u_max.
     UBoundWithinLimit,
+    /// `sample_period_tube`: ts < ts_max (sampled control, docs/deployment.md).
+    SamplePeriodTube,
 }
 
 impl ConditionId {
@@ -104,6 +106,7 @@ impl ConditionId {
             ConditionId::SurfaceInvariance => "surface_invariance",
             ConditionId::EnvelopeCertificate => "envelope_certificate",
             ConditionId::UBoundWithinLimit => "u_bound_within_limit",
+            ConditionId::SamplePeriodTube => "sample_period_tube",
         }
     }
 }
@@ -217,6 +220,17 @@ pub enum Facts {
         radius: Option<f64>,
         /// x0.
         x0: [f64; 2],
+    },
+    /// `sample_period_tube`: the numbers of ts_max.
+    Sampling {
+        /// G_max = sup G_hyb on the certified |s|.
+        g_max: f64,
+        /// The disturbance bound (d_eff under mismatch).
+        d_eff: f64,
+        /// Lambda, the drift's Lipschitz constant in time.
+        lambda: f64,
+        /// The tube half-width.
+        eps: f64,
     },
 }
 

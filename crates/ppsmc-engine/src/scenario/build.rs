@@ -6,6 +6,7 @@ use ppsmc_core::prelude::*;
 use ppsmc_sim::prelude::*;
 
 /// A plant built from a scenario.
+#[derive(Clone)]
 pub enum BuiltPlant {
     /// x' = u + d.
     Integrator(Integrator1),
@@ -45,6 +46,7 @@ pub struct ControllerDef {
 }
 
 /// A validated scenario.
+#[derive(Clone)]
 pub struct Scenario {
     /// Its name (`name`).
     pub name: String,
@@ -75,6 +77,14 @@ pub struct Scenario {
     pub deploy: super::deploy::DeploySetup,
     /// The plant as written (Monte Carlo draws of its parameters rebuild it).
     pub plant_spec: PlantSpec,
+    /// The uncertainty box (`[uncertainty]`): ranges of plant parameters and of the
+    /// controller period that the analysis, `tune`'s robustness check and `falsify`
+    /// cover (empty: the plant as written).
+    pub uncertainty: super::uncertainty::Uncertainty,
+    /// The disturbance bound the analysis uses in place of `d_max` (d_eff under model
+    /// mismatch, set by the analysis on its own copy; `None`: `d_max`). The laws'
+    /// guideline gains always use `d_max`.
+    pub d_analysis: Option<f64>,
 }
 
 /// The key path, relative to its table, of the scenario key that sets `param`: the
@@ -271,6 +281,7 @@ impl Scenario {
             plant.order(),
             &sim,
         )?;
+        let uncertainty = super::uncertainty::build(file.uncertainty.as_ref(), &file.plant, &sim)?;
         Ok(Self {
             name: file.name,
             description: file.description,
@@ -285,6 +296,8 @@ impl Scenario {
             sim,
             controllers,
             deploy,
+            uncertainty,
+            d_analysis: None,
             plant_spec: file.plant,
         })
     }
@@ -292,6 +305,18 @@ impl Scenario {
     /// The plant order.
     pub fn order(&self) -> Order {
         self.plant.order()
+    }
+
+    /// The disturbance bound of the analysis: `d_analysis` (d_eff) when set, else
+    /// `d_max`.
+    pub fn d_bound(&self) -> f64 {
+        self.d_analysis.unwrap_or(self.d_max)
+    }
+
+    /// The model the controller cancels (`[model]`, else the plant): what the analysis
+    /// bounds the command with.
+    pub fn model_plant(&self) -> &BuiltPlant {
+        self.deploy.model.as_ref().unwrap_or(&self.plant)
     }
 
     fn parts(&self) -> ScenarioParts {

@@ -141,6 +141,7 @@ impl Reference for BuiltReference {
 }
 
 /// The deployed-loop stages of a scenario, validated.
+#[derive(Clone)]
 pub struct DeploySetup {
     /// The controller's model (None: the plant itself).
     pub model: Option<BuiltPlant>,

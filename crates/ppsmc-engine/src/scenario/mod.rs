@@ -12,6 +12,7 @@ mod build;
 pub mod deploy;
 pub mod expr;
 mod locate;
+pub mod uncertainty;
 
 pub use build::{BuiltPlant, ControllerDef, RunResult, Scenario};
 pub use deploy::{ControlSpec, DeploySetup, EstimatorSpec, ReferenceSpec, SensorSpec};
@@ -91,6 +92,12 @@ pub struct ScenarioFile {
     /// gives the errors e(0) = (y(0) - r(0), y'(0) - r'(0)).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference: Option<deploy::ReferenceSpec>,
+    /// Ranges of plant parameters and of the controller period the design must hold
+    /// over (default: none, the plant as written): the analysis's d_eff and period
+    /// condition, `tune`'s robustness check and `falsify` cover them
+    /// (docs/deployment.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<uncertainty::UncertaintySpec>,
 }
 
 /// Names and units of a scenario's variables, used as axis labels of its figures. Every

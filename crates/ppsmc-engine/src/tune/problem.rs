@@ -79,6 +79,7 @@ pub fn enforced(id: ConditionId, mixed: bool) -> bool {
         | ConditionId::SurfaceInvariance
         | ConditionId::EnvelopeCertificate => true,
         ConditionId::TInWithinHorizon => mixed,
+        ConditionId::SamplePeriodTube => true,
         ConditionId::InitialFeasible | ConditionId::UBoundWithinLimit => false,
     }
 }

@@ -47,6 +47,14 @@ pub(super) fn condition_detail(c: &analysis::Condition) -> String {
             num(Some(xi0)),
             num(Some(xi0.max(eps)))
         ),
+        (ConditionId::K0Outer, _) if c.rhs.name == "d_eff" => "second order: s' = -G_hyb(s) sgn(s) + d + (f - f_hat) + (g - g_hat) u is perturbed by d and the model mismatch, so the outer law needs k0 > d_eff (d_max plus the mismatch's sup over the certified set; see Deployed loop below)".into(),
+        (_, Facts::Sampling { g_max, d_eff, lambda, eps }) => format!(
+            "the sampled s must not jump across the tube |s| <= eps in one period: ts (G_max + d_eff) + Lambda ts^2/2 < 2 eps with G_max = {}, d_eff = {}, Lambda = {} (the drift's Lipschitz constant in time on the certified box, term by term), eps = {}; assumes exact sampling without delay and an unsaturated command at the samples",
+            num(Some(g_max)),
+            num(Some(d_eff)),
+            num(Some(lambda)),
+            num(Some(eps))
+        ),
         (ConditionId::K0Outer, _) => "second order: s' = -G_hyb(s) sgn(s) + d is perturbed by d itself, so the outer law needs k0 > d_max".into(),
         (_, Facts::SignLayer { sign, sigma_eps }) => sign_note(sign, sigma_eps).trim().to_string(),
         (_, Facts::OuterLayer { sign, sigma_eps, g_out_eps }) => format!(
