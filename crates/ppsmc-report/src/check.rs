@@ -305,7 +305,7 @@ fn render_deployed(s: &mut String, rep: &CheckReport) {
             let params = m
                 .params_at
                 .iter()
-                .map(|(n, v)| format!(" {n} = {}", num(Some(*v))))
+                .map(|(n, v)| format!(", {n} = {}", num(Some(*v))))
                 .collect::<String>();
             let _ = writeln!(
                 s,
@@ -322,7 +322,10 @@ fn render_deployed(s: &mut String, rep: &CheckReport) {
                 num(Some(m.at[1])),
                 num(Some(m.at[2])),
                 if m.closed {
-                    format!("the certificate under d_eff stays inside that box (fixed point in {} iteration(s))", m.iterations)
+                    format!(
+                        "the certificate under d_eff stays inside that box (fixed point in {} iteration(s))",
+                        m.iterations
+                    )
                 } else {
                     "the certificate under d_eff does not stay inside any box tried, so d_eff is unbounded and every condition using it fails".into()
                 }
@@ -331,13 +334,27 @@ fn render_deployed(s: &mut String, rep: &CheckReport) {
         if let Some(f) = &d.sampling {
             match (f.ts_max, d.sampling_not_covered) {
                 (_, Some(why)) => {
-                    let _ = writeln!(s, "    sampled control at ts = {} s: n/a ({why}): verified by simulation only", num(Some(f.ts)));
+                    let _ = writeln!(
+                        s,
+                        "    sampled control at ts = {} s: n/a ({why}): verified by simulation only",
+                        num(Some(f.ts))
+                    );
                 }
                 (Some(m), None) => {
-                    let _ = writeln!(s, "    sampled control: ts = {} s {} ts_max = {} s (condition sample_period_tube)", num(Some(f.ts)), if f.ts < m { "<" } else { ">=" }, num(Some(m)));
+                    let _ = writeln!(
+                        s,
+                        "    sampled control: ts = {} s {} ts_max = {} s (condition sample_period_tube)",
+                        num(Some(f.ts)),
+                        if f.ts < m { "<" } else { ">=" },
+                        num(Some(m))
+                    );
                 }
                 (None, None) => {
-                    let _ = writeln!(s, "    sampled control at ts = {} s: no ts_max (an unbounded term)", num(Some(f.ts)));
+                    let _ = writeln!(
+                        s,
+                        "    sampled control at ts = {} s: no ts_max (an unbounded term)",
+                        num(Some(f.ts))
+                    );
                 }
             }
         }

@@ -28,8 +28,9 @@ fn bar() -> indicatif::ProgressBar {
 
 fn case_line(c: &Case) -> String {
     let x0: Vec<String> = c.x0.iter().map(|v| format!("{v:.5}")).collect();
+    let drawn = crate::tune_cmd::drawn_text(&c.params, c.ts);
     format!(
-        "J_peak = {:.5} (robustness {:+.5}{}) from x0 = [{}], {}, peak |u| = {:.4}",
+        "J_peak = {:.5} (robustness {:+.5}{}) from x0 = [{}]{drawn}, {}, peak |u| = {:.4}",
         c.j_peak,
         c.robustness,
         if c.left_envelope {
@@ -57,6 +58,9 @@ pub fn render(rep: &FalsifyReport, seconds: f64) -> String {
         rep.e2_box[1],
         rep.d_max
     );
+    if let Some(b) = crate::tune_cmd::uncertainty_text(&rep.uncertainty, rep.dt) {
+        s += &format!("  with the plant and period in the uncertainty box: {b}\n");
+    }
     s += &format!("  worst found: {}\n", case_line(&rep.worst));
     for c in &rep.families {
         s += &format!("    {:<16} {}\n", c.family.name(), case_line(c));

@@ -133,6 +133,34 @@ fn sign_text(s: SignFn<f64>) -> String {
     }
 }
 
+/// ", M = 1.0123, ts = 0.002 s": a point of the uncertainty box (empty without).
+pub fn drawn_text(params: &[(String, f64)], ts: Option<f64>) -> String {
+    params
+        .iter()
+        .map(|(n, v)| format!(", {n} = {v:.5}"))
+        .chain(ts.map(|t| format!(", ts = {t} s")))
+        .collect()
+}
+
+/// The uncertainty box in words (`None` when empty).
+pub fn uncertainty_text(
+    u: &ppsmc_engine::scenario::uncertainty::Uncertainty,
+    dt: f64,
+) -> Option<String> {
+    if u.is_empty() {
+        return None;
+    }
+    let mut parts: Vec<String> = u
+        .params
+        .iter()
+        .map(|(n, [lo, hi])| format!("{n} in [{lo}, {hi}]"))
+        .collect();
+    if let Some([lo, hi]) = u.hold {
+        parts.push(format!("ts in [{}, {}] s", lo as f64 * dt, hi as f64 * dt));
+    }
+    Some(parts.join(", "))
+}
+
 /// The robustness report as text.
 pub fn robustness_text(r: &RobustnessReport) -> String {
     let mut s = String::new();
@@ -153,10 +181,17 @@ pub fn robustness_text(r: &RobustnessReport) -> String {
         r.u_max.map(|u| format!(" (limit {u})")).unwrap_or_default(),
         100.0 * r.worst_saturated_fraction
     );
-    if let Some(w) = &r.worst_run {
+    if let Some(b) = uncertainty_text(&r.uncertainty, r.dt) {
         let _ = writeln!(
             s,
-            "  worst run #{}: x0 = [{:.4}, {:.4}], d = {}: J_peak = {:.4}, peak |u| = {:.4}, saturated {:.1} % of steps, {}",
+            "  each run also draws the plant and period from the uncertainty box: {b}"
+        );
+    }
+    if let Some(w) = &r.worst_run {
+        let drawn = drawn_text(&w.params, w.ts);
+        let _ = writeln!(
+            s,
+            "  worst run #{}{drawn}: x0 = [{:.4}, {:.4}], d = {}: J_peak = {:.4}, peak |u| = {:.4}, saturated {:.1} % of steps, {}",
             w.index,
             w.x0[0],
             w.x0[1],

@@ -24,6 +24,16 @@ fn dbar_in_name(scn: &Scenario) -> &'static str {
     if scn.order() == Order::First {
         "dbar_xi(eps)"
     } else {
+        d_name(scn)
+    }
+}
+
+/// The name of the disturbance bound: `d_eff` when the analysis uses the effective
+/// bound (model mismatch), else `d_max`.
+fn d_name(scn: &Scenario) -> &'static str {
+    if scn.d_analysis.is_some() {
+        "d_eff"
+    } else {
         "d_max"
     }
 }
@@ -45,9 +55,12 @@ pub fn dbar_out(scn: &Scenario, x0: &State, eps: f64) -> (f64, &'static str) {
         } else {
             "dbar_xi(eps)"
         };
-        (dbar_xi(xi0.max(eps), scn.d_bound(), scn.ppf.rho_inf()), name)
+        (
+            dbar_xi(xi0.max(eps), scn.d_bound(), scn.ppf.rho_inf()),
+            name,
+        )
     } else {
-        (scn.d_bound(), "d_max")
+        (scn.d_bound(), d_name(scn))
     }
 }
 
@@ -171,21 +184,6 @@ fn analyse(
     // plus the sample-period condition.
     let (eff, mismatch) = super::deployed::effective(scn, def)?;
     let mut a = analyse_on(&eff, def, tube)?;
-    if mismatch.is_some() {
-        for c in &mut a.conditions {
-            for side in [&mut c.lhs, &mut c.rhs] {
-                if side.name == "d_max" {
-                    side.name = "d_eff";
-                }
-            }
-            if let Facts::Residual { dbar_name, .. } | Facts::Envelope { dbar_out_name: dbar_name, .. } =
-                &mut c.facts
-                && *dbar_name == "d_max"
-            {
-                *dbar_name = "d_eff";
-            }
-        }
-    }
     let mut facts = super::deployed::DeployedFacts {
         controller: def.key.clone(),
         bound_used: if mismatch.is_some() { "d_eff" } else { "d_max" },
@@ -255,7 +253,7 @@ fn gain_conditions_second(scn: &Scenario, d: &Design) -> Vec<Condition> {
         "eq:k0_outer_guideline (second-order case), thm:second_order",
         ("k0", cfg.k0),
         Relation::Gt,
-        ("d_max", scn.d_bound()),
+        (d_name(scn), scn.d_bound()),
         Facts::None,
     )];
     if d.sign != SignFn::Hard {
@@ -264,7 +262,7 @@ fn gain_conditions_second(scn: &Scenario, d: &Design) -> Vec<Condition> {
             "eq:Vdot_s second order with the sign's boundary layer",
             ("G_out(eps) sigma(eps)", d.h_out(cfg.eps)),
             Relation::Gt,
-            ("d_max", scn.d_bound()),
+            (d_name(scn), scn.d_bound()),
             Facts::OuterLayer {
                 sign: d.sign,
                 sigma_eps: d.sigma(cfg.eps),

@@ -1,8 +1,8 @@
 //! The analysis of the deployed loop (docs/deployment.md, "Theory where it applies"):
 //!
 //! - **Model mismatch** (`[model]` apart from the plant, or `[uncertainty] params`): the
-//!   controller cancels the model, so e2' = f_hat + g_hat u + [(f - f_hat) + (g - g_hat) u
-//!   + d] and every condition holds with d_max replaced by
+//!   controller cancels the model, so e2' = f_hat + g_hat u + [d + (f - f_hat) +
+//!   (g - g_hat) u] and every condition holds with d_max replaced by
 //!   d_eff = d_max + sup |(f - f_hat) + (g - g_hat) u| over a state box B, |u| <= U_B and
 //!   the plants of the uncertainty grid. B must contain the states the certificate
 //!   allows under d_eff; [`effective`] finds such a box by a fixed-point iteration
@@ -19,10 +19,10 @@
 //!   delay, the actuator's rate limit and lag, a reference for the command bound) is
 //!   listed as not covered: verified by simulation only.
 
+use super::AnalysisError;
 use super::conditions::feasible_initial;
 use super::design::{Certificate, Design, certificate};
 use super::types::{Condition, ConditionId, Facts, Relation};
-use super::AnalysisError;
 use crate::deploy_theory::{StateBox, gain_sup, mismatch_bound, tube_ts_bound};
 use crate::scenario::deploy::BuiltReference;
 use crate::scenario::{BuiltPlant, ControllerDef, Scenario};
@@ -214,7 +214,11 @@ pub fn effective<'a>(
         facts.iterations = it;
         let state = StateBox {
             x0: [r[0] - bx[0], r[1] + bx[0]],
-            x1: if second { [dr[0] - bx[1], dr[1] + bx[1]] } else { [0.0, 0.0] },
+            x1: if second {
+                [dr[0] - bx[1], dr[1] + bx[1]]
+            } else {
+                [0.0, 0.0]
+            },
         };
         let mut sup = (f64::NEG_INFINITY, [0.0; 3], Vec::new());
         for (params, plant) in &plants {
@@ -317,12 +321,15 @@ fn lambda(scn: &Scenario, d: &Design, cert: &Certificate, bx: [f64; 3]) -> f64 {
     best
 }
 
+/// The sample-period condition (when evaluated), its facts, and why it was not.
+pub type SamplingOutcome = (Option<Condition>, SamplingFacts, Option<&'static str>);
+
 /// The sample-period condition of controller `def` (on the effective scenario) with
 /// its facts, or why it is not evaluated. `None` when the loop samples every step.
 pub fn sampling_condition(
     eff: &Scenario,
     def: &ControllerDef,
-) -> Result<Option<(Option<Condition>, SamplingFacts, Option<&'static str>)>, AnalysisError> {
+) -> Result<Option<SamplingOutcome>, AnalysisError> {
     let hold = max_hold(eff);
     if hold <= 1 {
         return Ok(None);
@@ -352,8 +359,13 @@ pub fn sampling_condition(
     for x0 in &feasible {
         let d = Design::new(eff, def, *x0)?;
         let cert = certificate(eff, &d, *x0);
-        let bx = error_box(eff, &d, *x0, &cert)
-            .map_or([f64::INFINITY; 3], |b| [b[0], b[1], b[2].min(def.spec.u_max.unwrap_or(f64::INFINITY))]);
+        let bx = error_box(eff, &d, *x0, &cert).map_or([f64::INFINITY; 3], |b| {
+            [
+                b[0],
+                b[1],
+                b[2].min(def.spec.u_max.unwrap_or(f64::INFINITY)),
+            ]
+        });
         lam = lam.max(lambda(eff, &d, &cert, bx));
         s_max = s_max.max(cert.s_bound);
     }

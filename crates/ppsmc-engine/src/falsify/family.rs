@@ -150,10 +150,7 @@ pub(super) fn aligned(
     budget: usize,
     tick: &(dyn Fn() + Sync),
 ) -> Case {
-    let x0 = [
-        seed.x0.first().copied().unwrap_or(0.0),
-        seed.x0.get(1).copied().unwrap_or(0.0),
-    ];
+    let start = super::Start::of(seed, pb.scn.sim.dt);
     let d_max = pb.scn.d_max;
     let mut best: Option<Case> = None;
     for sign in [1.0, -1.0] {
@@ -162,7 +159,12 @@ pub(super) fn aligned(
         };
         for _ in 0..budget / 2 {
             let mut trace = Trace::default();
-            let case = pb.run(Family::SlidingAligned, x0, spec.clone(), Some(&mut trace));
+            let case = pb.run(
+                Family::SlidingAligned,
+                &start,
+                spec.clone(),
+                Some(&mut trace),
+            );
             tick();
             let next = aligned_signal(&trace, sign, d_max);
             if best.as_ref().is_none_or(|b| case.j_peak > b.j_peak) {

@@ -90,6 +90,37 @@ pub struct Case {
     pub left_envelope: bool,
     /// Peak |u| applied.
     pub peak_u: f64,
+    /// The plant parameters of the case (`[uncertainty] params`; empty without).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<(String, f64)>,
+    /// The controller period of the case (`[uncertainty] ts`), s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ts: Option<f64>,
+}
+
+/// Where a case starts: the initial condition and the point of the uncertainty box.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Start {
+    /// The initial state.
+    pub x0: State,
+    /// Plant parameters (empty without `[uncertainty] params`).
+    pub params: Vec<(String, f64)>,
+    /// Controller period in steps of dt (`None`: the scenario's).
+    pub hold: Option<usize>,
+}
+
+impl Start {
+    /// The start of `case`.
+    fn of(case: &Case, dt: f64) -> Self {
+        Self {
+            x0: [
+                case.x0.first().copied().unwrap_or(0.0),
+                case.x0.get(1).copied().unwrap_or(0.0),
+            ],
+            params: case.params.clone(),
+            hold: case.ts.map(|t| ((t / dt).round() as usize).max(1)),
+        }
+    }
 }
 
 /// Uniform Monte Carlo at the same budget.
@@ -128,6 +159,11 @@ pub struct FalsifyReport {
     pub evaluations: usize,
     /// Monte Carlo at the same budget.
     pub monte_carlo: MonteCarlo,
+    /// The integration step (the unit of the box's periods).
+    pub dt: f64,
+    /// The uncertainty box searched (and sampled) with the rest.
+    #[serde(skip_serializing_if = "crate::scenario::uncertainty::Uncertainty::is_empty")]
+    pub uncertainty: crate::scenario::uncertainty::Uncertainty,
 }
 
 /// What can go wrong.
@@ -183,16 +219,45 @@ impl Problem<'_> {
             vec![x0[0]]
         }
     }
+    /// Dimensions of the uncertainty box in the search vector.
+    fn box_dims(&self) -> usize {
+        let u = &self.scn.uncertainty;
+        u.params.len() + usize::from(u.hold.is_some())
+    }
+    /// The start at unit values `x` (initial condition) and `b` (box).
+    fn start(&self, x: &[f64], b: &[f64]) -> Start {
+        let mut it = b.iter().map(|v| fold(*v).min(1.0 - 1e-12));
+        let (params, hold) = self.scn.uncertainty.draw(|| it.next().unwrap_or(0.5));
+        Start {
+            x0: self.x0(x),
+            params,
+            hold,
+        }
+    }
+    /// Simulates `law` from `st` on the plant and period of the box point.
+    fn simulate<R: Recorder>(&self, st: &Start, signal: &Signal, rec: &mut R) -> Stop {
+        let Ok(law) = self.scn.law(&self.def.spec, st.x0) else {
+            return Stop::NonFinite { t: 0.0 };
+        };
+        if self.scn.uncertainty.is_empty() {
+            return self.scn.simulate(&law, signal, st.x0, rec);
+        }
+        match self.scn.plant_with(&st.params) {
+            Ok(plant) => {
+                let hold = st.hold.unwrap_or(self.scn.deploy.hold);
+                self.scn
+                    .simulate_varied(&plant, hold, &law, signal, st.x0, rec)
+            }
+            Err(_) => Stop::NonFinite { t: 0.0 },
+        }
+    }
     /// Simulates one case; with `trace`, also its trace.
-    fn run(&self, family: Family, x0: State, spec: SignalSpec, trace: Option<&mut Trace>) -> Case {
+    fn run(&self, family: Family, st: &Start, spec: SignalSpec, trace: Option<&mut Trace>) -> Case {
         let signal = family::signal_of(&spec, self.scn.sim.t_end);
         let mut acc = MetricsAcc::new(self.eps);
-        let stop = match self.scn.law(&self.def.spec, x0) {
-            Ok(law) => match trace {
-                Some(t) => self.scn.simulate(&law, &signal, x0, &mut (&mut acc, t)),
-                None => self.scn.simulate(&law, &signal, x0, &mut acc),
-            },
-            Err(_) => Stop::NonFinite { t: 0.0 },
+        let stop = match trace {
+            Some(t) => self.simulate(st, &signal, &mut (&mut acc, t)),
+            None => self.simulate(st, &signal, &mut acc),
         };
         let m = acc.finish();
         let ratio = match stop {
@@ -202,12 +267,14 @@ impl Problem<'_> {
         let j = m.j_peak.max(ratio);
         Case {
             family,
-            x0: self.x0_vec(x0),
+            x0: self.x0_vec(st.x0),
             disturbance: spec,
             j_peak: j,
             robustness: 1.0 - j,
             left_envelope: j >= 1.0,
             peak_u: m.peak_u,
+            params: st.params.clone(),
+            ts: st.hold.map(|h| h as f64 * self.scn.sim.dt),
         }
     }
 }
@@ -301,7 +368,7 @@ pub fn falsify(
         .unwrap_or_else(|| {
             pb.run(
                 Family::MultiSine,
-                pb.x0(&[0.5, 0.5]),
+                &pb.start(&[0.5, 0.5], &[0.5; 8]),
                 SignalSpec::None,
                 None,
             )
@@ -326,23 +393,27 @@ pub fn falsify(
         families,
         evaluations,
         monte_carlo,
+        uncertainty: scn.uncertainty.clone(),
+        dt: scn.sim.dt,
     })
 }
 
 /// CMA-ES with BIPOP restarts on one family, `budget` simulations.
 fn cma(pb: &Problem<'_>, fam: Family, budget: usize, seed: u64, tick: &(dyn Fn() + Sync)) -> Case {
-    let dim = 2 + fam.dims();
+    let nb = pb.box_dims();
+    let dim = 2 + nb + fam.dims();
     let evals = AtomicUsize::new(0);
     let objective = |u: &DVector<f64>| {
         let u: Vec<f64> = u.iter().copied().collect();
-        let (x, d) = u.split_at(2);
+        let (x, rest) = u.split_at(2);
+        let (b, d) = rest.split_at(nb);
         // The budget is a hard cap: past it the search is told nothing is better.
         if evals.fetch_add(1, Ordering::Relaxed) + 1 >= budget {
             return 0.0;
         }
         let spec = fam.spec(d, pb.scn.d_max, pb.scn.sim.t_end);
         tick();
-        -pb.run(fam, pb.x0(x), spec, None).j_peak
+        -pb.run(fam, &pb.start(x, b), spec, None).j_peak
     };
     let restarter = RestartOptions::new(dim, 0.0..=1.0, RestartStrategy::BIPOP(Default::default()))
         .max_function_evals(budget)
@@ -354,11 +425,12 @@ fn cma(pb: &Problem<'_>, fam: Family, budget: usize, seed: u64, tick: &(dyn Fn()
         .and_then(|r| r.run_parallel(|| objective).best)
         .map(|b| b.point.iter().copied().collect::<Vec<f64>>());
     let u = best.unwrap_or_else(|| vec![0.5; dim]);
-    let (x, d) = u.split_at(2);
+    let (x, rest) = u.split_at(2);
+    let (b, d) = rest.split_at(nb);
     tick();
     pb.run(
         fam,
-        pb.x0(x),
+        &pb.start(x, b),
         fam.spec(d, pb.scn.d_max, pb.scn.sim.t_end),
         None,
     )
@@ -391,15 +463,20 @@ fn monte_carlo(pb: &Problem<'_>, runs: usize, seed: u64, tick: &(dyn Fn() + Sync
                     seed: d.bits(),
                 }
             };
+            // The uncertainty box, drawn after the rest.
+            let (params, hold) = pb.scn.uncertainty.draw(|| d.unit());
             tick();
-            pb.run(Family::Uniform, x0, spec, None)
+            pb.run(Family::Uniform, &Start { x0, params, hold }, spec, None)
         })
         .collect();
     let exits = cases.iter().filter(|c| c.left_envelope).count();
     let worst = cases
         .into_iter()
         .reduce(|a, b| if b.j_peak > a.j_peak { b } else { a })
-        .unwrap_or_else(|| pb.run(Family::Uniform, [0.0, 0.0], SignalSpec::None, None));
+        .unwrap_or_else(|| {
+            let st = pb.start(&[0.5, 0.5], &[0.5; 8]);
+            pb.run(Family::Uniform, &st, SignalSpec::None, None)
+        });
     MonteCarlo { runs, exits, worst }
 }
 
@@ -416,14 +493,9 @@ pub fn trace_of(scn: &Scenario, report: &FalsifyReport) -> Trace {
             second: scn.order() == Order::Second,
             eps: 0.0,
         };
-        let x = &report.worst.x0;
-        let x0 = [
-            x.first().copied().unwrap_or(0.0),
-            x.get(1).copied().unwrap_or(0.0),
-        ];
         pb.run(
             report.worst.family,
-            x0,
+            &Start::of(&report.worst, scn.sim.dt),
             report.worst.disturbance.clone(),
             Some(&mut trace),
         );
@@ -445,6 +517,28 @@ pub fn reproducing_file(file: &ScenarioFile, report: &FalsifyReport) -> Scenario
     );
     f.initial = vec![report.worst.x0.clone()];
     f.disturbance = report.worst.disturbance.clone();
+    // The worst point of the uncertainty box becomes the plant (and period) of the file;
+    // the controller keeps its model (the plant as written when there was no [model]).
+    if !report.worst.params.is_empty() && f.model.is_none() {
+        f.model = Some(file.plant.clone());
+    }
+    if let crate::scenario::PlantSpec::FirstOrder { params, .. }
+    | crate::scenario::PlantSpec::SecondOrder { params, .. } = &mut f.plant
+    {
+        for (n, v) in &report.worst.params {
+            if let Some(slot) = params.get_mut(n) {
+                *slot = *v;
+            }
+        }
+    }
+    if let Some(ts) = report.worst.ts {
+        let mut c = f.control.unwrap_or_default();
+        c.ts = Some(ts);
+        f.control = Some(c);
+    }
+    if !report.worst.params.is_empty() || report.worst.ts.is_some() {
+        f.uncertainty = None;
+    }
     f.controllers.retain(|k, _| *k == report.controller);
     f
 }

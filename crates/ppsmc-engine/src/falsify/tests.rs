@@ -46,11 +46,13 @@ fn beats_monte_carlo_on_the_certified_design() {
 /// Falsifies `scn` (controller 0) inside its certified set around [2, -0.3] under
 /// `u_max`: no exit, J_peak within the tube's P, the command within the limit.
 fn no_exit_inside_certified_set(scn: &Scenario, u_max: f64) {
-    let d = Design::new(scn, &scn.controllers[0], scn.initial[0]).unwrap();
+    // The analysis's scenario: d_eff and the model under mismatch, else `scn`.
+    let (eff, _) = crate::analysis::deployed::effective(scn, &scn.controllers[0]).unwrap();
+    let d = Design::new(&eff, &scn.controllers[0], scn.initial[0]).unwrap();
     let x0 = [2.0, -0.3];
-    let r = certified_set(scn, &d, x0, u_max).unwrap().radius.unwrap();
+    let r = certified_set(&eff, &d, x0, u_max).unwrap().radius.unwrap();
     let (e1, e2) = ([x0[0] - r, x0[0] + r], [x0[1] - r, x0[1] + r]);
-    let b = command_bound(scn, &d, (e1[0], e1[1]), (e2[0], e2[1]), None).unwrap();
+    let b = command_bound(&eff, &d, (e1[0], e1[1]), (e2[0], e2[1]), None).unwrap();
     let opts = FalsifyOptions {
         budget: 200,
         e1: Some(e1),
@@ -88,4 +90,28 @@ fn finds_no_exit_inside_the_shipped_certified_set() {
     ))
     .unwrap();
     no_exit_inside_certified_set(&scn, 6.097);
+}
+
+/// The design `check` certifies under a +-10 % inertia mismatch (d_eff) at u_max = 30:
+/// the search over its certified set and the box of M finds no exit.
+#[test]
+fn finds_no_exit_inside_the_certified_set_over_the_uncertainty_box() {
+    let scn = scenario::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/deploy/mass-uncertain-certified.toml"
+    ))
+    .unwrap();
+    no_exit_inside_certified_set(&scn, 30.0);
+    // The search does move M over its range.
+    let rep = falsify(
+        &scn,
+        &FalsifyOptions {
+            budget: 40,
+            ..FalsifyOptions::default()
+        },
+        &quiet,
+    )
+    .unwrap();
+    let ms: Vec<f64> = rep.families.iter().map(|c| c.params[0].1).collect();
+    assert!(ms.iter().all(|m| (0.9..=1.1).contains(m)), "{ms:?}");
 }

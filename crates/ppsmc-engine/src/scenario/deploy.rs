@@ -500,8 +500,27 @@ impl Scenario {
         C: Controller<f64>,
         R: Recorder,
     {
+        self.simulate_varied(plant, self.deploy.hold, law, signal, x0, rec)
+    }
+
+    /// [`Scenario::simulate_deployed_on`] with the controller period `hold` steps of dt
+    /// (a draw of `[uncertainty] ts`).
+    pub fn simulate_varied<C, R>(
+        &self,
+        plant: &BuiltPlant,
+        hold: usize,
+        law: &C,
+        signal: &Signal,
+        x0: State,
+        rec: &mut R,
+    ) -> Stop
+    where
+        C: Controller<f64>,
+        R: Recorder,
+    {
         let (sim, ppf) = (&self.sim, &self.ppf);
-        let dep = self.deploy.deployment(&self.plant);
+        let mut dep = self.deploy.deployment(&self.plant);
+        dep.hold = hold.max(1);
         match signal.as_sine() {
             Some(s) => simulate_deployed_into(plant, &dep, law, ppf, &s, x0, sim, rec),
             None => simulate_deployed_into(plant, &dep, law, ppf, signal, x0, sim, rec),
@@ -511,6 +530,9 @@ impl Scenario {
     /// This scenario's plant with the parameters `params` (name, value) replaced: only
     /// expression plants have named parameters; an unknown name is an error.
     pub fn plant_with(&self, params: &[(String, f64)]) -> Result<BuiltPlant, String> {
+        if params.is_empty() {
+            return Ok(self.plant.clone());
+        }
         let mut spec = self.plant_spec.clone();
         let table = match &mut spec {
             PlantSpec::FirstOrder { params, .. } | PlantSpec::SecondOrder { params, .. } => params,

@@ -119,12 +119,17 @@ pub(crate) fn build(
                 )
             })?;
         if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-            return Err((key, format!("a range [lo, hi] needs finite lo <= hi, got [{lo}, {hi}]")));
+            return Err((
+                key,
+                format!("a range [lo, hi] needs finite lo <= hi, got [{lo}, {hi}]"),
+            ));
         }
         if !(lo <= nominal && nominal <= hi) {
             return Err((
                 key,
-                format!("the plant's value {nominal} ([plant.params]) must lie in the range [{lo}, {hi}]"),
+                format!(
+                    "the plant's value {nominal} ([plant.params]) must lie in the range [{lo}, {hi}]"
+                ),
             ));
         }
         out.params.push((name.clone(), [lo, hi]));
@@ -133,7 +138,10 @@ pub(crate) fn build(
         let key = "uncertainty.ts".to_string();
         let dt = sim.dt;
         if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-            return Err((key, format!("a range [lo, hi] needs finite lo <= hi, got [{lo}, {hi}]")));
+            return Err((
+                key,
+                format!("a range [lo, hi] needs finite lo <= hi, got [{lo}, {hi}]"),
+            ));
         }
         if lo < dt * (1.0 - 1e-9) || hi > 0.1 * sim.t_end {
             return Err((

@@ -256,10 +256,13 @@ fn tube_u(sp: &Space<'_>, spec: &ControllerSpec, u_max: f64) -> Option<f64> {
         label: String::new(),
         spec: spec.clone(),
     };
+    // Under model mismatch the tube is that of the candidate's own d_eff.
+    let (eff, _) = analysis::deployed::effective(sp.scn, &def).ok()?;
+    let scn = eff.as_ref();
     let mut worst = 0.0_f64;
     for x in &sp.x0s {
-        let d = Design::new(sp.scn, &def, *x).ok()?;
-        let b = analysis::command_bound(sp.scn, &d, (x[0], x[0]), (x[1], x[1]), Some(u_max))?;
+        let d = Design::new(scn, &def, *x).ok()?;
+        let b = analysis::command_bound(scn, &d, (x[0], x[0]), (x[1], x[1]), Some(u_max))?;
         worst = worst.max(if b.peak < 1.0 { b.upper } else { f64::INFINITY });
         if worst > u_max {
             break;
@@ -411,6 +414,23 @@ fn choose<'c>(
     (best_tried, tried * o.filter_runs)
 }
 
+/// The scenario whose d_bound scales tune's gain ranges: under model mismatch a copy
+/// with the template's d_eff (when finite; else twice d_max plus the sampled mismatch),
+/// `None` for the ideal loop.
+fn search_scale(scn: &Scenario, tmpl: &ControllerDef) -> Result<Option<Scenario>, TuneError> {
+    let (eff, facts) = analysis::deployed::effective(scn, tmpl)?;
+    Ok(facts.map(|f| {
+        let mut s = eff.into_owned();
+        let d = if f.d_eff.is_finite() {
+            f.d_eff
+        } else {
+            2.0 * (scn.d_max + f.sup_mismatch)
+        };
+        s.d_analysis = d.is_finite().then_some(d);
+        s
+    }))
+}
+
 /// Tunes scenario `scn` (see the module docs).
 /// `src` is the file `scn` was built from: the tuned file keeps its plant, disturbance,
 /// PPF and horizon.
@@ -427,6 +447,10 @@ pub fn tune(scn: &Scenario, src: &ScenarioFile, o: &TuneOptions) -> Result<TuneO
         return Err(TuneError::NoFeasibleInitial(scn.name.clone()));
     }
     let sign = Design::new(scn, tmpl, x0s.first().copied().unwrap_or_default())?.sign;
+    // Under model mismatch the search space's gains scale with the template's d_eff
+    // (each candidate is still checked with its own d_eff).
+    let scaled = search_scale(scn, tmpl)?;
+    let scn = scaled.as_ref().unwrap_or(scn);
     let mk = |u: Option<f64>| Space {
         scn,
         tmpl: tmpl.spec.clone(),

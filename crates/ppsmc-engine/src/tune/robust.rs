@@ -2,6 +2,7 @@
 //! the module docs of [`crate::tune`], "Robustness").
 
 use crate::montecarlo::Sampler;
+use crate::scenario::uncertainty::Uncertainty;
 use crate::scenario::{ControllerDef, ControllerSpec, Scenario};
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
@@ -30,6 +31,12 @@ pub struct RobustRun {
     pub completed: bool,
     /// Why the run ended.
     pub stop: String,
+    /// The plant parameters drawn from `[uncertainty] params` (empty without).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<(String, f64)>,
+    /// The controller period drawn from `[uncertainty] ts`, s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ts: Option<f64>,
 }
 
 /// The result of [`robustness`].
@@ -63,6 +70,12 @@ pub struct RobustnessReport {
     pub d_max: f64,
     /// The design's actuator limit.
     pub u_max: Option<f64>,
+    /// The integration step (the unit of the period range).
+    #[serde(skip)]
+    pub dt: f64,
+    /// The uncertainty box the runs drew plant parameters and periods from.
+    #[serde(skip_serializing_if = "Uncertainty::is_empty")]
+    pub uncertainty: Uncertainty,
 }
 
 /// Settings of a robustness check (see the module docs for the defaults).
@@ -155,9 +168,19 @@ pub fn robustness_spec(
                     format!("random |d| <= {d_max}, tau = {tau:.4} s, seed {s}"),
                 )
             };
+            // The uncertainty box, drawn after everything else (so runs without one
+            // keep their numbers).
+            let (params, hold) = scn.uncertainty.draw(|| draws.unit());
             let mut acc = MetricsAcc::new(spec.gain.eps);
             let stop = match scn.law(spec, x0) {
-                Ok(law) => scn.simulate(&law, &dist, x0, &mut acc),
+                Ok(law) if scn.uncertainty.is_empty() => scn.simulate(&law, &dist, x0, &mut acc),
+                Ok(law) => match scn.plant_with(&params) {
+                    Ok(plant) => {
+                        let h = hold.unwrap_or(scn.deploy.hold);
+                        scn.simulate_varied(&plant, h, &law, &dist, x0, &mut acc)
+                    }
+                    Err(_) => Stop::NonFinite { t: 0.0 },
+                },
                 Err(_) => Stop::NonFinite { t: 0.0 },
             };
             let m = acc.finish();
@@ -171,6 +194,8 @@ pub fn robustness_spec(
                 saturated_fraction: m.saturated_fraction,
                 completed: stop.completed(),
                 stop: stop.describe(),
+                params,
+                ts: hold.map(|h| h as f64 * scn.sim.dt),
             }
         })
         .collect();
@@ -189,6 +214,8 @@ pub fn robustness_spec(
         e2_range: o.e2_range,
         d_max,
         u_max: spec.u_max,
+        uncertainty: scn.uncertainty.clone(),
+        dt: scn.sim.dt,
     };
     for r in &results {
         let ok = r.ok();
