@@ -33,10 +33,9 @@ fn case_line(c: &Case) -> String {
         "J_peak = {:.5} (robustness {:+.5}{}) from x0 = [{}]{drawn}, {}, peak |u| = {:.4}",
         c.j_peak,
         c.robustness,
-        if c.left_envelope {
-            ", LEFT THE ENVELOPE"
-        } else {
-            ""
+        match c.exit_t {
+            Some(t) => format!(", LEFT THE ENVELOPE at t = {t:.4} s"),
+            None => String::new(),
         },
         x0.join(", "),
         c.family.name(),

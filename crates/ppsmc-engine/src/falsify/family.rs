@@ -167,7 +167,7 @@ pub(super) fn aligned(
             );
             tick();
             let next = aligned_signal(&trace, sign, d_max);
-            if best.as_ref().is_none_or(|b| case.j_peak > b.j_peak) {
+            if best.as_ref().is_none_or(|b| case.severity > b.severity) {
                 best = Some(case);
             }
             if next == spec {

@@ -4,7 +4,9 @@
 //!
 //! The robustness of a run is min_t (rho - |e1|)/rho = 1 - J_peak (including the ratio
 //! at which a run that left the envelope stopped); the search minimises it, i.e.
-//! maximises J_peak, over:
+//! maximises J_peak, and among runs that leave the envelope (which stop there, so their
+//! J_peak is 1 plus one step's overshoot) prefers the earliest exit: it maximises the
+//! severity J_peak (kept) or 1 + (T - t_exit)/T (left), over:
 //!
 //! - the initial condition in a box (default |e1(0)| <= 0.9 rho0, |e2(0)| <= the largest
 //!   |e2(0)| of the scenario's initial conditions, at least 0.3), and
@@ -90,6 +92,13 @@ pub struct Case {
     pub left_envelope: bool,
     /// Peak |u| applied.
     pub peak_u: f64,
+    /// When the run left the envelope, s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exit_t: Option<f64>,
+    /// What the search maximises: J_peak for a run that keeps the envelope, and
+    /// 1 + (T - t_exit)/T for one that leaves it (the run stops at the exit, so J_peak
+    /// past 1 only measures one step's overshoot; an earlier exit ranks worse).
+    pub severity: f64,
     /// The plant parameters of the case (`[uncertainty] params`; empty without).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub params: Vec<(String, f64)>,
@@ -260,11 +269,16 @@ impl Problem<'_> {
             None => self.simulate(st, &signal, &mut acc),
         };
         let m = acc.finish();
-        let ratio = match stop {
-            Stop::EnvelopeLeft { ratio, .. } => ratio,
-            _ => 0.0,
+        let (ratio, exit_t) = match stop {
+            Stop::EnvelopeLeft { ratio, t } => (ratio, Some(t)),
+            _ => (0.0, None),
         };
         let j = m.j_peak.max(ratio);
+        let t_end = self.scn.sim.t_end;
+        let severity = match exit_t {
+            Some(t) => 1.0 + (t_end - t).max(0.0) / t_end,
+            None => j,
+        };
         Case {
             family,
             x0: self.x0_vec(st.x0),
@@ -273,6 +287,8 @@ impl Problem<'_> {
             robustness: 1.0 - j,
             left_envelope: j >= 1.0,
             peak_u: m.peak_u,
+            exit_t,
+            severity,
             params: st.params.clone(),
             ts: st.hold.map(|h| h as f64 * self.scn.sim.dt),
         }
@@ -341,29 +357,34 @@ pub fn falsify(
     let total = 2 * opts.budget;
     let done = AtomicUsize::new(0);
     let tick = || progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+    // 35 % for each CMA family, 10 % for the sliding-aligned family, the rest (20 %)
+    // to refine the best CMA point locally.
     let aligned_budget = (opts.budget / 10).max(4);
-    let search = opts.budget - aligned_budget;
-    let mut families = Vec::new();
+    let family_budget = opts.budget * 35 / 100;
+    let refine_budget = opts.budget - aligned_budget - 2 * family_budget;
+    let mut searched = Vec::new();
     for (i, fam) in [Family::MultiSine, Family::BangBang]
         .into_iter()
         .enumerate()
     {
-        let share = if i == 0 {
-            search / 2
-        } else {
-            search - search / 2
-        };
-        families.push(cma(
-            &pb,
-            fam,
-            share,
-            opts.seed.wrapping_add(i as u64),
-            &tick,
-        ));
+        let seed = opts.seed.wrapping_add(i as u64);
+        searched.push((fam, cma(&pb, fam, family_budget, seed, &tick)));
     }
+    if let Some(k) = (0..searched.len()).max_by(|&a, &b| {
+        searched[a]
+            .1
+            .0
+            .severity
+            .total_cmp(&searched[b].1.0.severity)
+    }) {
+        let (fam, best) = searched[k].clone();
+        let seed = opts.seed.wrapping_add(7);
+        searched[k].1 = refine(&pb, fam, best, refine_budget, seed, &tick);
+    }
+    let mut families: Vec<Case> = searched.into_iter().map(|(_, (c, _))| c).collect();
     let seed_case = families
         .iter()
-        .max_by(|a, b| a.j_peak.total_cmp(&b.j_peak))
+        .max_by(|a, b| a.severity.total_cmp(&b.severity))
         .cloned()
         .unwrap_or_else(|| {
             pb.run(
@@ -377,7 +398,7 @@ pub fn falsify(
     let evaluations = done.load(Ordering::Relaxed);
     let worst = families
         .iter()
-        .max_by(|a, b| a.j_peak.total_cmp(&b.j_peak))
+        .max_by(|a, b| a.severity.total_cmp(&b.severity))
         .cloned()
         .unwrap_or(seed_case);
     let monte_carlo = monte_carlo(&pb, opts.budget, opts.seed, &tick);
@@ -398,23 +419,117 @@ pub fn falsify(
     })
 }
 
-/// CMA-ES with BIPOP restarts on one family, `budget` simulations.
-fn cma(pb: &Problem<'_>, fam: Family, budget: usize, seed: u64, tick: &(dyn Fn() + Sync)) -> Case {
+/// The objective of family `fam` on the unit cube (-J_peak), counting simulations in
+/// `evals` and telling the search nothing is better once `budget` is spent.
+fn objective<'a>(
+    pb: &'a Problem<'_>,
+    fam: Family,
+    budget: usize,
+    evals: &'a AtomicUsize,
+    tick: &'a (dyn Fn() + Sync),
+) -> impl Fn(&DVector<f64>) -> f64 + Sync + 'a {
     let nb = pb.box_dims();
-    let dim = 2 + nb + fam.dims();
-    let evals = AtomicUsize::new(0);
-    let objective = |u: &DVector<f64>| {
+    move |u: &DVector<f64>| {
         let u: Vec<f64> = u.iter().copied().collect();
         let (x, rest) = u.split_at(2);
-        let (b, d) = rest.split_at(nb);
+        let (b, d) = rest.split_at(nb.min(rest.len()));
         // The budget is a hard cap: past it the search is told nothing is better.
         if evals.fetch_add(1, Ordering::Relaxed) + 1 >= budget {
             return 0.0;
         }
         let spec = fam.spec(d, pb.scn.d_max, pb.scn.sim.t_end);
         tick();
-        -pb.run(fam, &pb.start(x, b), spec, None).j_peak
+        -pb.run(fam, &pb.start(x, b), spec, None).severity
+    }
+}
+
+/// The case at unit point `u` of family `fam`.
+fn case_at(pb: &Problem<'_>, fam: Family, u: &[f64]) -> Case {
+    let (x, rest) = u.split_at(2.min(u.len()));
+    let (b, d) = rest.split_at(pb.box_dims().min(rest.len()));
+    pb.run(
+        fam,
+        &pb.start(x, b),
+        fam.spec(d, pb.scn.d_max, pb.scn.sim.t_end),
+        None,
+    )
+}
+
+/// Local refinement: CMA-ES started at the best point `u` of family `fam` with a small
+/// step (halved at each restart), `budget` simulations; the best case found (never
+/// worse than `best`).
+fn refine(
+    pb: &Problem<'_>,
+    fam: Family,
+    best: (Case, Vec<f64>),
+    budget: usize,
+    seed: u64,
+    tick: &(dyn Fn() + Sync),
+) -> (Case, Vec<f64>) {
+    let (mut case, mut u) = best;
+    // Worst cases of a box constraint sit at its corners often: try the corners of the
+    // initial-condition box with the best disturbance first.
+    let corners: &[[f64; 2]] = if pb.second {
+        &[[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0]]
+    } else {
+        &[[0.0, 0.5], [1.0, 0.5]]
     };
+    let mut spent = 0;
+    for c in corners {
+        if spent + 8 >= budget {
+            break;
+        }
+        let mut v = u.clone();
+        if let Some(x) = v.get_mut(..2) {
+            x.copy_from_slice(c);
+        }
+        let k = case_at(pb, fam, &v);
+        tick();
+        spent += 1;
+        if k.severity > case.severity {
+            (case, u) = (k, v);
+        }
+    }
+    let mut sigma = 0.05;
+    for round in 0..4 {
+        if budget.saturating_sub(spent) < 8 {
+            break;
+        }
+        let evals = AtomicUsize::new(0);
+        let share = budget - spent;
+        let f = objective(pb, fam, share, &evals, tick);
+        let found = cmaes::CMAESOptions::new(u.clone(), sigma)
+            .max_function_evals(share)
+            .seed(seed.wrapping_add(round))
+            .build(f)
+            .ok()
+            .and_then(|mut c| c.run_parallel().overall_best)
+            .map(|b| (b.value, b.point.iter().copied().collect::<Vec<f64>>()));
+        spent += evals.load(Ordering::Relaxed).min(share);
+        if let Some((v, p)) = found
+            && -v > case.severity
+        {
+            tick();
+            case = case_at(pb, fam, &p);
+            u = p;
+        }
+        sigma *= 0.5;
+    }
+    (case, u)
+}
+
+/// CMA-ES with BIPOP restarts on one family, `budget` simulations: the best case and
+/// its unit point.
+fn cma(
+    pb: &Problem<'_>,
+    fam: Family,
+    budget: usize,
+    seed: u64,
+    tick: &(dyn Fn() + Sync),
+) -> (Case, Vec<f64>) {
+    let dim = 2 + pb.box_dims() + fam.dims();
+    let evals = AtomicUsize::new(0);
+    let objective = objective(pb, fam, budget, &evals, tick);
     let restarter = RestartOptions::new(dim, 0.0..=1.0, RestartStrategy::BIPOP(Default::default()))
         .max_function_evals(budget)
         .max_function_evals_per_run(budget)
@@ -422,18 +537,11 @@ fn cma(pb: &Problem<'_>, fam: Family, budget: usize, seed: u64, tick: &(dyn Fn()
         .build();
     let best = restarter
         .ok()
-        .and_then(|r| r.run_parallel(|| objective).best)
+        .and_then(|r| r.run_parallel(|| &objective).best)
         .map(|b| b.point.iter().copied().collect::<Vec<f64>>());
     let u = best.unwrap_or_else(|| vec![0.5; dim]);
-    let (x, rest) = u.split_at(2);
-    let (b, d) = rest.split_at(nb);
     tick();
-    pb.run(
-        fam,
-        &pb.start(x, b),
-        fam.spec(d, pb.scn.d_max, pb.scn.sim.t_end),
-        None,
-    )
+    (case_at(pb, fam, &u), u)
 }
 
 /// Uniform Monte Carlo with `runs` simulations.
@@ -472,7 +580,7 @@ fn monte_carlo(pb: &Problem<'_>, runs: usize, seed: u64, tick: &(dyn Fn() + Sync
     let exits = cases.iter().filter(|c| c.left_envelope).count();
     let worst = cases
         .into_iter()
-        .reduce(|a, b| if b.j_peak > a.j_peak { b } else { a })
+        .reduce(|a, b| if b.severity > a.severity { b } else { a })
         .unwrap_or_else(|| {
             let st = pb.start(&[0.5, 0.5], &[0.5; 8]);
             pb.run(Family::Uniform, &st, SignalSpec::None, None)

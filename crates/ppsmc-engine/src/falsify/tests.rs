@@ -37,10 +37,17 @@ fn beats_monte_carlo_on_the_certified_design() {
     };
     let rep = falsify(&scn, &opts, &quiet).unwrap();
     eprintln!(
-        "falsify J_peak {} ({:?}), Monte Carlo {} ({} exits)",
-        rep.worst.j_peak, rep.worst.family, rep.monte_carlo.worst.j_peak, rep.monte_carlo.exits
+        "falsify J_peak {} exit {:?} ({:?}), Monte Carlo {} exit {:?} ({} exits)",
+        rep.worst.j_peak,
+        rep.worst.exit_t,
+        rep.worst.family,
+        rep.monte_carlo.worst.j_peak,
+        rep.monte_carlo.worst.exit_t,
+        rep.monte_carlo.exits
     );
-    assert!(rep.worst.j_peak > rep.monte_carlo.worst.j_peak);
+    assert!(rep.worst.severity > rep.monte_carlo.worst.severity);
+    // The search leaves the envelope where 200 uniform runs do not.
+    assert!(rep.worst.left_envelope && rep.monte_carlo.exits == 0);
 }
 
 /// Falsifies `scn` (controller 0) inside its certified set around [2, -0.3] under
