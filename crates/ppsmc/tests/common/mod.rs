@@ -1,6 +1,7 @@
 //! Helpers shared by the CLI's integration tests.
 #![allow(dead_code, unused_macros)]
 
+use ppsmc::scenario::Scenario;
 use std::process::Command;
 
 /// The `ppsmc` binary under test.
@@ -44,4 +45,55 @@ pub fn succeeded(o: &std::process::Output) {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+}
+
+/// The paper's second-order plant, PPF and disturbance with the given controllers.
+pub fn second_order(controllers: &str, t_end: f64) -> Scenario {
+    let text = format!(
+        concat!(
+            paper_second_order!("test-second-order", "{t_end}"),
+            "{controllers}\n"
+        ),
+        t_end = t_end,
+        controllers = controllers
+    );
+    Scenario::from_text(&text, "test").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The paper's first-order plant and PPF from x0 = 3 with the given controllers.
+pub fn first_order(controllers: &str, t_end: f64) -> Scenario {
+    let text = format!(
+        r#"
+name = "test-first-order"
+initial = [[3.0]]
+[plant]
+kind = "integrator"
+[disturbance]
+kind = "sine"
+amplitude = 0.25
+omega = 10.0
+[ppf]
+rho0 = 4.0
+rho_inf = 0.05
+lambda = 4.0
+[sim]
+t_end = {t_end}
+dt = 0.001
+{controllers}
+"#
+    );
+    Scenario::from_text(&text, "test").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A barrier controller `b` with the given gains as TOML.
+pub fn barrier(k0: f64, k1: f64, lambda: f64, u_max: f64) -> String {
+    format!(
+        r#"[controllers.b]
+law = "ppf_barrier"
+c = 3.0
+u_max = {u_max}
+sign = {{ kind = "smooth", delta = 0.01 }}
+gain = {{ k0 = {k0}, k1 = {k1}, gamma = 0.7, eps0 = 0.3, eps = 0.01, inner = {{ kind = "gaussian", lambda = {lambda} }} }}
+"#
+    )
 }
