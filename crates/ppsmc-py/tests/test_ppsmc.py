@@ -303,3 +303,17 @@ def test_check_equals_the_cli_check_json(path):
     got = ppsmc.check(ppsmc.load(path))
     assert got.pop("exit_code") == out.returncode
     assert got == want
+
+
+def test_check_of_the_deployed_loop_names_d_eff():
+    # Under a +-10 % inertia mismatch ([uncertainty]) every condition uses d_eff, and the
+    # tuned design is certified (the same as `ppsmc check ... --json`).
+    path = str(ROOT / "scenarios" / "deploy" / "mass-uncertain-certified.toml")
+    rep = ppsmc.check(ppsmc.load(path))
+    assert rep["exit_code"] == 0
+    dep = rep["deployed"][0]
+    assert dep["bound_used"] == "d_eff"
+    m = dep["mismatch"]
+    assert m["closed"] and m["d_eff"] == pytest.approx(m["d_max"] + m["sup_mismatch"], rel=1e-15)
+    k0 = next(c for c in rep["conditions"] if c["name"] == "k0_outer")
+    assert k0["rhs_name"] == "d_eff" and k0["rhs"] == m["d_eff"]
