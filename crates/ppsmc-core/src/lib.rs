@@ -45,6 +45,7 @@ pub mod error;
 pub mod estimator;
 pub mod gain;
 pub mod law;
+pub mod multi;
 pub mod paper;
 pub mod ppf;
 mod real;

@@ -14,6 +14,7 @@ pub mod falsify;
 pub mod montecarlo;
 pub mod output;
 pub mod reproduce;
+pub mod robot;
 pub mod run;
 pub mod scenario;
 pub mod sweep;

@@ -21,6 +21,7 @@ pub mod deployed;
 pub mod disturbance;
 pub mod metrics;
 pub mod plant;
+pub mod robot;
 pub mod simulate;
 pub mod stages;
 pub mod step;

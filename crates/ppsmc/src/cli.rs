@@ -222,6 +222,11 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             Ok(0)
         }
         Command::Run { scenario, out } => {
+            // Robot scenarios (a top-level `[robot]` table) have their own runner.
+            if crate::robot_cmd::is_robot(&scenario) {
+                crate::robot_cmd::run(&scenario, out.as_deref())?;
+                return Ok(0);
+            }
             crate::run_cmd::run(&scenario, out.as_deref())?;
             Ok(0)
         }

@@ -12,6 +12,7 @@ pub mod output;
 pub mod plots;
 pub mod progress;
 pub mod reproduce;
+pub mod robot_cmd;
 pub mod run_cmd;
 pub mod sweep_cmd;
 pub mod tune;

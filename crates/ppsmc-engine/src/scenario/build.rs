@@ -98,7 +98,7 @@ fn param_path(param: Param) -> &'static str {
 
 /// A core validation error as (key path, message); `prefix` is the table the failing
 /// config came from (`ppf`, `plant`, `controllers.NAME`).
-fn cfg_err(e: ConfigError, prefix: &str) -> (String, String) {
+pub(crate) fn cfg_err(e: ConfigError, prefix: &str) -> (String, String) {
     let path = param_path(e.param);
     // Outside a controller the gain's parameters cannot occur; keep the bare name.
     let path = if prefix.starts_with("controllers.") {
@@ -122,7 +122,7 @@ fn cfg_err(e: ConfigError, prefix: &str) -> (String, String) {
     (key, msg)
 }
 
-fn signal(spec: &SignalSpec, key: &str, t_end: f64) -> Result<Signal, (String, String)> {
+pub(crate) fn signal(spec: &SignalSpec, key: &str, t_end: f64) -> Result<Signal, (String, String)> {
     let fin = |field: &str, v: f64| -> Result<f64, (String, String)> {
         if v.is_finite() {
             Ok(v)

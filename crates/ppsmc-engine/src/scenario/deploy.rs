@@ -425,7 +425,7 @@ fn estimator(spec: &EstimatorSpec, ts: f64) -> Result<Estimator<f64>, KeyErr> {
     }
 }
 
-fn reference(spec: &ReferenceSpec) -> Result<BuiltReference, KeyErr> {
+pub(crate) fn reference(spec: &ReferenceSpec) -> Result<BuiltReference, KeyErr> {
     let f = |name: &str, v: f64| finite(&format!("reference.{name}"), v);
     Ok(BuiltReference::Signal(match spec {
         ReferenceSpec::Step { t0, before, after } => RefSignal::Step {

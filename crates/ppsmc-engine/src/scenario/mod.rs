@@ -14,6 +14,7 @@ pub mod expr;
 mod locate;
 
 pub use build::{BuiltPlant, ControllerDef, RunResult, Scenario};
+pub(crate) use build::{cfg_err, signal};
 pub use deploy::{ControlSpec, DeploySetup, EstimatorSpec, ReferenceSpec, SensorSpec};
 pub use locate::{line_of, line_of_parts, locate_error, path_at};
 

@@ -21,6 +21,7 @@ mod histogram;
 mod layout;
 mod legend;
 mod panel;
+mod robot;
 mod runs;
 mod second_order;
 mod sweep;
@@ -38,6 +39,7 @@ pub use crate::scenario::Labels;
 use ppsmc_engine::sweep::{HeatmapFigure, HistogramFigure, LineFigure};
 
 use canvas::render;
+pub use robot::{JointPanels, robot_figure};
 
 /// One run to draw: its controller's label and colour, its initial condition's dash
 /// pattern and label, its trace and how it ended.
