@@ -69,7 +69,10 @@ fn at<T: Real, const N: usize>(m: &[[T; N]; N], i: usize, j: usize) -> T {
 pub fn mat_vec<T: Real, const N: usize>(m: &[[T; N]; N], x: &[T; N]) -> [T; N] {
     let mut out = [T::zero(); N];
     for (o, row) in out.iter_mut().zip(m) {
-        *o = row.iter().zip(x).fold(T::zero(), |acc, (a, b)| acc + *a * *b);
+        *o = row
+            .iter()
+            .zip(x)
+            .fold(T::zero(), |acc, (a, b)| acc + *a * *b);
     }
     out
 }
@@ -200,7 +203,11 @@ impl<T: Real, P: PerformanceFunction<T>, B: RigidBody<T, N>, const N: usize>
     /// The controller of the per-joint `laws` (each built with its own PPF, c, gain and
     /// sign; their own `u_max` should be `None`: the limit is `tau_max`, on the torque)
     /// on the nominal `model`; `tau_max[i]` > 0 when given.
-    pub fn new(laws: [Law<T, P>; N], model: B, tau_max: [Option<T>; N]) -> Result<Self, ConfigError> {
+    pub fn new(
+        laws: [Law<T, P>; N],
+        model: B,
+        tau_max: [Option<T>; N],
+    ) -> Result<Self, ConfigError> {
         for m in tau_max.iter().flatten() {
             crate::error::positive(crate::error::Param::UMax, *m)?;
         }

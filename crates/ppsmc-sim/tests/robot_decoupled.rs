@@ -72,10 +72,17 @@ fn compare(kind: LawKind, integrator: Integrator) -> RobotStop {
     let m = [4.0, 0.25, 1.0];
     let amp = [0.8, -0.3, 0.5];
     let x0 = ([1.0, -0.4, 0.2], [0.3, 0.5, -1.0]);
-    let laws = [law(kind, 2.0, 1.5, 1.0), law(kind, 1.0, 2.5, 0.8), law(kind, 0.5, 0.7, 1.2)];
+    let laws = [
+        law(kind, 2.0, 1.5, 1.0),
+        law(kind, 1.0, 2.5, 0.8),
+        law(kind, 0.5, 0.7, 1.2),
+    ];
     let body = Diagonal(m);
     let ctl = ComputedTorque::new(laws, body, [None; 3]).unwrap();
-    let dist: [Sin; 3] = core::array::from_fn(|i| Sin { a: amp[i], w: 3.0 + i as f64 });
+    let dist: [Sin; 3] = core::array::from_fn(|i| Sin {
+        a: amp[i],
+        w: 3.0 + i as f64,
+    });
     let reference = [RefSignal::Zero; 3];
     let cfg = SimConfig {
         t_end: 4.0,
@@ -86,15 +93,33 @@ fn compare(kind: LawKind, integrator: Integrator) -> RobotStop {
     let stop = simulate_robot_into(&body, &ctl, &dist, &reference, x0, &cfg, &mut rec);
     let plant = FnPlant::new(Order::Second, |_t: f64, _x: &State| (0.0, 1.0));
     for i in 0..3 {
-        let scalar_d = Sin { a: amp[i] / m[i], w: 3.0 + i as f64 };
+        let scalar_d = Sin {
+            a: amp[i] / m[i],
+            w: 3.0 + i as f64,
+        };
         let mut tr = Trace::default();
-        let s = simulate_into(&plant, &laws[i], &scalar_d, [x0.0[i], x0.1[i]], &cfg, &mut tr);
+        let s = simulate_into(
+            &plant,
+            &laws[i],
+            &scalar_d,
+            [x0.0[i], x0.1[i]],
+            &cfg,
+            &mut tr,
+        );
         assert_eq!(s, stop.stop, "{kind:?} {integrator:?} joint {i}");
         let r = &rec[i];
         assert_eq!(r.len(), cfg.steps() + 1);
         assert_eq!(bits(&r.t), bits(&tr.t));
-        assert_eq!(bits(&r.e1), bits(&tr.e1), "{kind:?} {integrator:?} joint {i} e1");
-        assert_eq!(bits(&r.e2), bits(&tr.e2), "{kind:?} {integrator:?} joint {i} e2");
+        assert_eq!(
+            bits(&r.e1),
+            bits(&tr.e1),
+            "{kind:?} {integrator:?} joint {i} e1"
+        );
+        assert_eq!(
+            bits(&r.e2),
+            bits(&tr.e2),
+            "{kind:?} {integrator:?} joint {i} e2"
+        );
         assert_eq!(bits(&r.s), bits(&tr.s), "joint {i} s");
         assert_eq!(bits(&r.rho), bits(&tr.rho), "joint {i} rho");
         assert_eq!(r.xi, tr.xi, "joint {i} xi");
@@ -133,7 +158,8 @@ fn a_joint_leaving_its_envelope_stops_the_run_and_is_named() {
         dt: 1e-3,
         integrator: Integrator::Rk4,
     };
-    let mut rec: [(MetricsAcc, Trace); 2] = core::array::from_fn(|_| (MetricsAcc::new(0.01), Trace::default()));
+    let mut rec: [(MetricsAcc, Trace); 2] =
+        core::array::from_fn(|_| (MetricsAcc::new(0.01), Trace::default()));
     let stop = simulate_robot_into(
         &Diagonal(m),
         &ctl,

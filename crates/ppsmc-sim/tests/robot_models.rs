@@ -61,17 +61,29 @@ fn the_free_arm_conserves_energy_and_rk4_converges_as_the_fourth_power() {
     // Steps in RK4's asymptotic range for this motion (at 10 ms and more the ratios of
     // successive errors are still far from 16).
     let dts = [0.004, 0.002, 0.001, 0.0005];
-    let rk4: Vec<f64> = dts.iter().map(|dt| energy_drift(&p, x0, 2.0, *dt, true)).collect();
+    let rk4: Vec<f64> = dts
+        .iter()
+        .map(|dt| energy_drift(&p, x0, 2.0, *dt, true))
+        .collect();
     // The swing is large (speeds of several rad/s): the energy is E0 ~ 10 J.
     assert!(p.energy(&x0.0, &x0.1).abs() > 1.0);
     assert!(rk4[3] < 1e-6, "RK4 drift at dt = 0.5 ms: {rk4:?}");
     let k = slope(&dts, &rk4);
     eprintln!("arm: RK4 energy drift {rk4:?}, fitted order {k:.3}");
-    assert!((k - 4.0).abs() < 0.3, "RK4 energy-error order {k} ({rk4:?})");
-    let eul: Vec<f64> = dts.iter().map(|dt| energy_drift(&p, x0, 2.0, *dt, false)).collect();
+    assert!(
+        (k - 4.0).abs() < 0.3,
+        "RK4 energy-error order {k} ({rk4:?})"
+    );
+    let eul: Vec<f64> = dts
+        .iter()
+        .map(|dt| energy_drift(&p, x0, 2.0, *dt, false))
+        .collect();
     let k1 = slope(&dts, &eul);
     eprintln!("arm: Euler energy drift {eul:?}, fitted order {k1:.3}");
-    assert!((k1 - 1.0).abs() < 0.3, "Euler energy-error order {k1} ({eul:?})");
+    assert!(
+        (k1 - 1.0).abs() < 0.3,
+        "Euler energy-error order {k1} ({eul:?})"
+    );
 }
 
 #[test]
@@ -79,10 +91,16 @@ fn the_free_attitude_conserves_kinetic_energy_as_the_fourth_power() {
     let p = QuadrotorAttitude::new(QuadrotorParams::default()).unwrap();
     let x0 = ([0.3, -0.2, 0.1], [2.0, -1.0, 3.0]);
     let dts = [0.01, 0.005, 0.0025, 0.00125];
-    let rk4: Vec<f64> = dts.iter().map(|dt| energy_drift(&p, x0, 1.0, *dt, true)).collect();
+    let rk4: Vec<f64> = dts
+        .iter()
+        .map(|dt| energy_drift(&p, x0, 1.0, *dt, true))
+        .collect();
     let k = slope(&dts, &rk4);
     eprintln!("attitude: RK4 energy drift {rk4:?}, fitted order {k:.3}");
-    assert!((k - 4.0).abs() < 0.3, "RK4 energy-error order {k} ({rk4:?})");
+    assert!(
+        (k - 4.0).abs() < 0.3,
+        "RK4 energy-error order {k} ({rk4:?})"
+    );
 }
 
 /// Along a free motion, omega = W(eta) eta' must satisfy Euler's equation

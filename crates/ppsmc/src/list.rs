@@ -14,6 +14,7 @@ pub fn listing(root: &Path) -> String {
     for (title, dir, cmd) in [
         ("Example scenarios", "scenarios/examples", "ppsmc run"),
         ("Deployed loops", "scenarios/deploy", "ppsmc run"),
+        ("Robots (multi-DOF)", "scenarios/robots", "ppsmc run"),
         ("Sweeps", "scenarios/sweeps", "ppsmc sweep"),
     ] {
         let files = toml_files(&root.join(dir));
@@ -76,6 +77,8 @@ mod tests {
             "cart-pole",
             "c-line",
             "scale-100k",
+            "two-link-regulation",
+            "quadrotor-attitude",
         ] {
             assert!(text.contains(name), "{name} missing:\n{text}");
         }

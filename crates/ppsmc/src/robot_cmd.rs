@@ -87,8 +87,7 @@ pub fn run_scenario(scn: &RobotScenario, out: &Path) -> Result<RobotMetricsFile>
         .collect();
     let figure = panels.iter().all(|p| !p.series.is_empty());
     if figure {
-        let title = if scn.description.is_empty() || scn.description.len() + scn.name.len() > 90
-        {
+        let title = if scn.description.is_empty() || scn.description.len() + scn.name.len() > 90 {
             scn.name.clone()
         } else {
             format!("{}: {}", scn.name, scn.description)

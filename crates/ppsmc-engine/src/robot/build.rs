@@ -132,13 +132,23 @@ impl RobotScenario {
                     sim.t_end,
                 )?)
             }
-            _ => return Err(("model.kind".into(), "the model must be of the plant's kind".into())),
+            _ => {
+                return Err((
+                    "model.kind".into(),
+                    "the model must be of the plant's kind".into(),
+                ));
+            }
         };
         Ok(Self {
             name: file.name.clone(),
             description: file.description.clone(),
             kind: file.robot.kind(),
-            joint_names: file.robot.joint_names().iter().map(|s| s.to_string()).collect(),
+            joint_names: file
+                .robot
+                .joint_names()
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
             sim,
             setups,
             file,
@@ -181,7 +191,9 @@ fn joint_setup<B: RigidBody<f64, N> + Clone, const N: usize>(
         let key = joint_key(&file.ppf, "ppf", i);
         ppf.push(ExpPpf::new(*c).map_err(|e| cfg_err(e, &key))?);
     }
-    let ppf: [ExpPpf<f64>; N] = ppf.try_into().map_err(|_| ("ppf".to_string(), String::new()))?;
+    let ppf: [ExpPpf<f64>; N] = ppf
+        .try_into()
+        .map_err(|_| ("ppf".to_string(), String::new()))?;
     let zero_ref = PerJoint::One(crate::scenario::ReferenceSpec::Step {
         t0: 0.0,
         before: 0.0,
@@ -193,16 +205,18 @@ fn joint_setup<B: RigidBody<f64, N> + Clone, const N: usize>(
         let root = joint_key(refs_spec, "reference", i);
         refs.push(reference(r).map_err(|e| reroot(e, "reference", &root))?);
     }
-    let reference: [BuiltReference; N] =
-        refs.try_into().map_err(|_| ("reference".to_string(), String::new()))?;
+    let reference: [BuiltReference; N] = refs
+        .try_into()
+        .map_err(|_| ("reference".to_string(), String::new()))?;
     let none = PerJoint::One(crate::scenario::SignalSpec::None);
     let dist_spec = file.disturbance.as_ref().unwrap_or(&none);
     let mut dist = Vec::with_capacity(N);
     for (i, d) in dist_spec.joints::<N>("disturbance")?.iter().enumerate() {
         dist.push(signal(d, &joint_key(dist_spec, "disturbance", i), t_end)?);
     }
-    let disturbance: [Signal; N] =
-        dist.try_into().map_err(|_| ("disturbance".to_string(), String::new()))?;
+    let disturbance: [Signal; N] = dist
+        .try_into()
+        .map_err(|_| ("disturbance".to_string(), String::new()))?;
     let initial = file
         .initial
         .iter()
@@ -210,10 +224,16 @@ fn joint_setup<B: RigidBody<f64, N> + Clone, const N: usize>(
         .map(|(k, ic)| initial_state(ic, k, &ppf, &reference))
         .collect::<Result<Vec<_>, _>>()?;
     if initial.is_empty() {
-        return Err(("initial".into(), "at least one [[initial]] is needed".into()));
+        return Err((
+            "initial".into(),
+            "at least one [[initial]] is needed".into(),
+        ));
     }
     if file.controllers.is_empty() {
-        return Err(("controllers".into(), "at least one controller is needed".into()));
+        return Err((
+            "controllers".into(),
+            "at least one controller is needed".into(),
+        ));
     }
     let controllers = file
         .controllers
@@ -245,8 +265,12 @@ fn initial_state<const N: usize>(
         if v.iter().any(|x| !x.is_finite()) {
             return Err((key, format!("{name} must be finite")));
         }
-        v.try_into()
-            .map_err(|_| (key, format!("{name} needs one value per joint ({N}), got {}", v.len())))
+        v.try_into().map_err(|_| {
+            (
+                key,
+                format!("{name} needs one value per joint ({N}), got {}", v.len()),
+            )
+        })
     };
     let q = arr(&ic.q, "q", false)?;
     let qd = arr(&ic.qd, "qd", true)?;
@@ -287,6 +311,16 @@ fn controller<B: RigidBody<f64, N> + Clone, const N: usize>(
         None => [None; N],
         Some(u) => u.joints::<N>(&format!("{root}.u_max"))?.map(Some),
     };
+    for (i, u) in u_max.iter().enumerate() {
+        if let Some(u) = u
+            && !(u.is_finite() && *u > 0.0)
+        {
+            return Err((
+                format!("{root}.u_max"),
+                format!("u_max must be finite and > 0, got {u} (joint {})", i + 1),
+            ));
+        }
+    }
     let mut laws = Vec::with_capacity(N);
     for i in 0..N {
         let cfg = LawConfig::new(gain[i]).with_sign(sign[i]);

@@ -111,17 +111,52 @@ pub struct InitialSpec {
     pub qd: Vec<f64>,
 }
 
-/// One value for every joint, or one per joint.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(
-    untagged,
-    expecting = "one value for every joint, or an array with one value per joint"
-)]
+/// One value for every joint, or one per joint. Parsed by shape (an array is one per
+/// joint, anything else one for all), so that an error inside a value is reported as
+/// that value's own error (an unknown field, a wrong type), with its key.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+#[serde(untagged)]
 pub enum PerJoint<T> {
     /// The same for every joint.
     One(T),
     /// One per joint.
     Each(Vec<T>),
+}
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for PerJoint<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::{self, IntoDeserializer as _, value::MapAccessDeserializer};
+        struct Shape<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> de::Visitor<'de> for Shape<T> {
+            type Value = PerJoint<T>;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("one value for every joint, or an array with one value per joint")
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element()? {
+                    v.push(x);
+                }
+                Ok(PerJoint::Each(v))
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<Self::Value, A::Error> {
+                T::deserialize(MapAccessDeserializer::new(map)).map(PerJoint::One)
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
+                T::deserialize(v.into_deserializer()).map(PerJoint::One)
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                T::deserialize(v.into_deserializer()).map(PerJoint::One)
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                T::deserialize(v.into_deserializer()).map(PerJoint::One)
+            }
+            fn visit_bool<E: de::Error>(self, v: bool) -> Result<Self::Value, E> {
+                T::deserialize(v.into_deserializer()).map(PerJoint::One)
+            }
+        }
+        d.deserialize_any(Shape(std::marker::PhantomData))
+    }
 }
 
 impl<T: Default> Default for PerJoint<T> {

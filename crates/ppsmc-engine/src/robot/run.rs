@@ -33,7 +33,12 @@ impl RobotRun {
     pub fn worst_joint(&self) -> usize {
         let mut best = 0;
         for (i, m) in self.joints.iter().enumerate() {
-            if m.j_peak > self.joints.get(best).map_or(f64::NEG_INFINITY, |b| b.j_peak) {
+            if m.j_peak
+                > self
+                    .joints
+                    .get(best)
+                    .map_or(f64::NEG_INFINITY, |b| b.j_peak)
+            {
                 best = i;
             }
         }

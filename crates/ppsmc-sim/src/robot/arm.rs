@@ -133,7 +133,10 @@ impl RigidBody<f64, 2> for TwoLinkArm {
     #[inline]
     fn coriolis(&self, q: &[f64; 2], qd: &[f64; 2]) -> [f64; 2] {
         let h = -self.a[1] * q[1].sin();
-        [h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), -h * qd[0] * qd[0]]
+        [
+            h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]),
+            -h * qd[0] * qd[0],
+        ]
     }
     #[inline]
     fn gravity(&self, q: &[f64; 2]) -> [f64; 2] {

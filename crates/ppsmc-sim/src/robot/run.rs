@@ -8,7 +8,9 @@ use crate::disturbance::{Disturbance, GridSignal};
 use crate::simulate::{Integrator, SimConfig, Stop};
 use crate::stages::Reference;
 use crate::trace::{Exit, Recorder, Row};
-use ppsmc_core::multi::{ComputedTorque, JointMeasurement, JointOutput, JointState, MultiStepError};
+use ppsmc_core::multi::{
+    ComputedTorque, JointMeasurement, JointOutput, JointState, MultiStepError,
+};
 use ppsmc_core::ppf::PerformanceFunction;
 use serde::{Deserialize, Serialize};
 
@@ -178,7 +180,9 @@ where
         return stop_at(rec, 0.0);
     }
     let rk4 = cfg.integrator == Integrator::Rk4;
-    let mut grids = dist.each_ref().map(|d| d.on_grid(if rk4 { 0.5 * dt } else { dt }));
+    let mut grids = dist
+        .each_ref()
+        .map(|d| d.on_grid(if rk4 { 0.5 * dt } else { dt }));
     let mut next = || grids.each_mut().map(|g| g.next_value());
     let mut d = next();
     let mut st = JointState::default();

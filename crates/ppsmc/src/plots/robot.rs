@@ -103,7 +103,10 @@ pub fn robot_figure(
     }
     ensure_fonts()?;
     // Every joint's runs, so that a violation on any joint gets its legend entry.
-    let all: Vec<Series<'_>> = joints.iter().flat_map(|j| j.series.iter().cloned()).collect();
+    let all: Vec<Series<'_>> = joints
+        .iter()
+        .flat_map(|j| j.series.iter().cloned())
+        .collect();
     let mut legend = vec![envelope_entry()];
     legend.extend(entries(&all, "e"));
     let legend_height = strip_height(&legend, FIG_WIDTH);
