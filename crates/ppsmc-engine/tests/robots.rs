@@ -65,6 +65,13 @@ fn every_shipped_barrier_design_keeps_every_joint_inside_its_envelope() {
                     m.j_peak
                 );
             }
+            // With the exact model (no [model]) the shipped gains exceed the effective
+            // disturbance each joint saw (measured along the run).
+            if !text.contains("\n[model]") {
+                for (j, e) in &r.effective {
+                    assert!(e.k0_exceeds, "{name} {key} joint {j}: {e:?}");
+                }
+            }
             let worst = r.joints.values().map(|m| m.j_peak).fold(0.0, f64::max);
             assert_eq!(r.worst.j_peak, worst, "{name} {key}: worst joint");
         }

@@ -8,6 +8,7 @@ use ppsmc_core::multi::{ComputedTorque, RigidBody};
 use ppsmc_core::prelude::*;
 use ppsmc_sim::prelude::*;
 use ppsmc_sim::robot::{RobotStop, simulate_robot_into};
+use ppsmc_sim::trace::{Exit, Row};
 
 /// M = diag(m), C = 0, G = 0.
 #[derive(Debug, Clone, Copy)]
@@ -177,4 +178,64 @@ fn a_joint_leaving_its_envelope_stops_the_run_and_is_named() {
     let (m0, m1) = (m0.finish(), m1.finish());
     assert!(m1.exited && m1.j_peak >= 1.0, "{m1:?}");
     assert!(!m0.exited && m0.j_peak < 1.0, "{m0:?}");
+}
+
+/// Records the effective disturbance of every grid point.
+struct Deltas(Vec<[f64; 3]>);
+
+impl ppsmc_sim::robot::JointRecorder<3> for Deltas {
+    fn record(&mut self, _rows: &[Row; 3]) {}
+    fn exit(&mut self, _joint: usize, _exit: &Exit) {}
+    fn stopped(&mut self, _stop: &RobotStop) {}
+    fn wants_effective(&self) -> bool {
+        true
+    }
+    fn effective(&mut self, delta: &[f64; 3]) {
+        self.0.push(*delta);
+    }
+}
+
+/// With the exact model and no torque limit, delta = e'' - u = M^-1 d: here d_i / m_i.
+#[test]
+fn the_effective_disturbance_of_the_exact_model_is_m_inverse_d() {
+    let m = [4.0, 0.25, 1.0];
+    let amp = [0.8, -0.3, 0.5];
+    let laws = [
+        law(LawKind::PpfBarrier, 2.0, 1.5, 1.0),
+        law(LawKind::PpfBarrier, 1.0, 2.5, 0.8),
+        law(LawKind::PpfBarrier, 0.5, 0.7, 1.2),
+    ];
+    let ctl = ComputedTorque::new(laws, Diagonal(m), [None; 3]).unwrap();
+    let dist: [Sin; 3] = core::array::from_fn(|i| Sin {
+        a: amp[i],
+        w: 3.0 + i as f64,
+    });
+    let cfg = SimConfig {
+        t_end: 2.0,
+        dt: 1e-3,
+        integrator: Integrator::Rk4,
+    };
+    let mut rec = Deltas(Vec::new());
+    let x0 = ([1.0, -0.4, 0.2], [0.3, 0.5, -1.0]);
+    let stop = simulate_robot_into(
+        &Diagonal(m),
+        &ctl,
+        &dist,
+        &[RefSignal::Zero; 3],
+        x0,
+        &cfg,
+        &mut rec,
+    );
+    assert!(stop.stop.completed());
+    assert_eq!(rec.0.len(), cfg.steps() + 1);
+    let mut worst: f64 = 0.0;
+    for (k, delta) in rec.0.iter().enumerate() {
+        let t = k as f64 * cfg.dt;
+        for i in 0..3 {
+            let want = dist[i].value(t) / m[i];
+            worst = worst.max((delta[i] - want).abs());
+        }
+    }
+    // Rounding of (m u + d) / m - u: a few ulps of |u| (|u| < 100 here).
+    assert!(worst < 1e-12, "max |delta - d/m| = {worst:e}");
 }

@@ -175,11 +175,9 @@ proptest! {
         let p = QuadrotorAttitude::new(QuadrotorParams { ix, iy, iz }).unwrap();
         let m = p.mass(&[phi, theta, psi]);
         // W^T J W is symmetric by construction, up to the rounding of the sums.
-        for i in 0..3 {
-            for k in 0..3 {
-                prop_assert!((m[i][k] - m[k][i]).abs() <= 1e-15 * (ix + iy + iz));
-            }
-        }
+        let tol = 1e-15 * (ix + iy + iz);
+        let asym = (0..9).map(|n| (m[n / 3][n % 3] - m[n % 3][n / 3]).abs()).fold(0.0, f64::max);
+        prop_assert!(asym <= tol, "asymmetry {}", asym);
         prop_assert!(cholesky(&m).is_some());
     }
 }

@@ -135,4 +135,23 @@ pub fn print_table(file: &RobotMetricsFile) {
         }
     }
     println!("  (* the worst joint of the run: largest J_peak = max |e|/rho)");
+    println!(
+        "\n  Effective disturbance delta = e'' - u each joint's law saw (s' = -G sgn(s) + delta), measured on the grid"
+    );
+    println!(
+        "  {:<w$} {:>6} {:>12} {:>10}  k0 > max|delta| (verified by simulation only)",
+        "run", "joint", "max|delta|", "k0"
+    );
+    for (k, r) in &file.runs {
+        for (name, e) in &r.effective {
+            println!(
+                "  {:<w$} {:>6} {:>12} {:>10}  {}",
+                k,
+                name,
+                fmt3(e.delta_peak),
+                fmt3(e.k0),
+                if e.k0_exceeds { "yes" } else { "no" }
+            );
+        }
+    }
 }

@@ -21,6 +21,8 @@ pub struct RobotController<B, const N: usize> {
     pub law: LawKind,
     /// The tube half-width eps of each joint's gain (for the reaching time).
     pub eps: [f64; N],
+    /// Each joint's k0.
+    pub k0: [f64; N],
     /// The per-joint laws with computed torque on the nominal model.
     pub ctl: ComputedTorque<f64, ExpPpf<f64>, B, N>,
 }
@@ -342,6 +344,7 @@ fn controller<B: RigidBody<f64, N> + Clone, const N: usize>(
         label: spec.label.clone().unwrap_or_else(|| key.to_string()),
         law: spec.law,
         eps: gain.map(|g| g.eps),
+        k0: gain.map(|g| g.k0),
         ctl,
     })
 }

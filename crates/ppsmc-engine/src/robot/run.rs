@@ -4,7 +4,7 @@
 use super::build::{JointSetup, RobotScenario, RobotSetups};
 use indexmap::IndexMap;
 use ppsmc_sim::prelude::*;
-use ppsmc_sim::robot::{RigidBody, RobotStop, simulate_robot_into};
+use ppsmc_sim::robot::{JointRecorder, RigidBody, RobotStop, simulate_robot_into};
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -22,6 +22,8 @@ pub struct RobotRun {
     pub stop: RobotStop,
     /// Each joint's metrics (e1 = joint error, u = joint torque).
     pub joints: Vec<Metrics>,
+    /// Each joint's effective disturbance along the run.
+    pub effective: Vec<Effective>,
     /// Each joint's trace (rows as [`ppsmc_sim::robot::JointRecorder`] describes).
     pub traces: Vec<Trace>,
     /// Each joint's reference q_d at the trace's times.
@@ -83,6 +85,20 @@ impl RobotRun {
     }
 }
 
+/// The effective disturbance delta_i = e_i'' - u_i a joint's law saw along a run
+/// (docs/robots.md): the sliding dynamics are s_i' = -G_i(s_i) sgn(s_i) + delta_i
+/// (barrier and baseline laws), so G_i >= k0_i > sup |delta_i| makes |s_i| decrease
+/// outside the tube. Measured on the grid: verified by simulation only.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Effective {
+    /// max_k |delta_i(t_k)| over the run's grid points.
+    pub delta_peak: f64,
+    /// The joint's k0.
+    pub k0: f64,
+    /// Whether k0 > delta_peak.
+    pub k0_exceeds: bool,
+}
+
 /// One entry of a robot scenario's `metrics.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct RobotRunMetrics {
@@ -106,6 +122,9 @@ pub struct RobotRunMetrics {
     pub worst: Metrics,
     /// Every joint's metrics, by name.
     pub joints: IndexMap<String, Metrics>,
+    /// Every joint's effective disturbance along the run, by name (measured: verified
+    /// by simulation only).
+    pub effective: IndexMap<String, Effective>,
 }
 
 /// A robot scenario's `metrics.json`.
@@ -130,6 +149,32 @@ pub struct RobotOutput {
     pub runs: Vec<RobotRun>,
 }
 
+/// Each joint's metrics and trace, and the largest |delta_i| seen.
+struct Probe<const N: usize> {
+    joints: [(MetricsAcc, Trace); N],
+    delta_peak: [f64; N],
+}
+
+impl<const N: usize> JointRecorder<N> for Probe<N> {
+    fn record(&mut self, rows: &[Row; N]) {
+        self.joints.record(rows);
+    }
+    fn exit(&mut self, joint: usize, exit: &Exit) {
+        self.joints.exit(joint, exit);
+    }
+    fn stopped(&mut self, stop: &RobotStop) {
+        self.joints.stopped(stop);
+    }
+    fn wants_effective(&self) -> bool {
+        true
+    }
+    fn effective(&mut self, delta: &[f64; N]) {
+        for (p, d) in self.delta_peak.iter_mut().zip(delta) {
+            *p = p.max(d.abs());
+        }
+    }
+}
+
 fn run_setup<B: RigidBody<f64, N>, const N: usize>(
     s: &JointSetup<B, N>,
     sim: &SimConfig,
@@ -137,8 +182,10 @@ fn run_setup<B: RigidBody<f64, N>, const N: usize>(
     let mut out = Vec::new();
     for (k, x0) in s.initial.iter().enumerate() {
         for (ci, c) in s.controllers.iter().enumerate() {
-            let mut rec: [(MetricsAcc, Trace); N] =
-                core::array::from_fn(|i| (MetricsAcc::new(c.eps[i]), Trace::default()));
+            let mut rec = Probe {
+                joints: core::array::from_fn(|i| (MetricsAcc::new(c.eps[i]), Trace::default())),
+                delta_peak: [0.0; N],
+            };
             let stop = simulate_robot_into(
                 &s.plant,
                 &c.ctl,
@@ -149,7 +196,17 @@ fn run_setup<B: RigidBody<f64, N>, const N: usize>(
                 &mut rec,
             );
             let (joints, traces): (Vec<Metrics>, Vec<Trace>) =
-                rec.into_iter().map(|(m, t)| (m.finish(), t)).unzip();
+                rec.joints.into_iter().map(|(m, t)| (m.finish(), t)).unzip();
+            let effective = rec
+                .delta_peak
+                .iter()
+                .zip(&c.k0)
+                .map(|(d, k0)| Effective {
+                    delta_peak: *d,
+                    k0: *k0,
+                    k0_exceeds: k0 > d,
+                })
+                .collect();
             let reference = traces
                 .iter()
                 .zip(&s.reference)
@@ -167,6 +224,7 @@ fn run_setup<B: RigidBody<f64, N>, const N: usize>(
                 initial: k,
                 stop,
                 joints,
+                effective,
                 traces,
                 reference,
             });
@@ -210,6 +268,12 @@ pub fn run_robot(scn: &RobotScenario) -> RobotOutput {
                     .iter()
                     .cloned()
                     .zip(r.joints.iter().cloned())
+                    .collect(),
+                effective: scn
+                    .joint_names
+                    .iter()
+                    .cloned()
+                    .zip(r.effective.iter().copied())
                     .collect(),
             },
         );

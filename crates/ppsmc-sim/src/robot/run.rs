@@ -48,6 +48,16 @@ pub trait JointRecorder<const N: usize> {
     fn exit(&mut self, joint: usize, exit: &Exit);
     /// Why the run ended early.
     fn stopped(&mut self, stop: &RobotStop);
+    /// Whether [`effective`](Self::effective) should be called (it costs one more
+    /// solve with the plant's mass matrix per step); default no.
+    fn wants_effective(&self) -> bool {
+        false
+    }
+    /// The effective disturbance each joint's law saw at the grid point just recorded:
+    /// delta_i = e_i'' - u_i = (M^-1 (tau + d - C q' - G))_i - q_d,i'' - u_i, the
+    /// right-hand side of e_i'' = u_i + delta_i (the plant's M, C, G; the applied
+    /// torque). With an exact model and no torque limit delta = M^-1 d.
+    fn effective(&mut self, _delta: &[f64; N]) {}
 }
 
 /// N scalar recorders, one per joint (`[MetricsAcc; N]`, `[Trace; N]`, or pairs of
@@ -200,6 +210,19 @@ where
             Err(e) => return refused(rec, e, t, &x, &r, &d),
         };
         rec.record(&rows(t, &x, &r, &out, &d));
+        if rec.wants_effective() {
+            let f: [f64; N] = core::array::from_fn(|i| {
+                out.tau.get(i).copied().unwrap_or(0.0) + d.get(i).copied().unwrap_or(0.0)
+            });
+            if let Some(acc) = super::acceleration(plant, &x.0, &x.1, &f) {
+                let delta = core::array::from_fn(|i| {
+                    let u = out.joints.get(i).map_or(0.0, |o| o.u);
+                    let r2 = r.get(i).map_or(0.0, |ri| ri[2]);
+                    acc.get(i).copied().unwrap_or(0.0) - r2 - u
+                });
+                rec.effective(&delta);
+            }
+        }
         if k == n {
             break;
         }
