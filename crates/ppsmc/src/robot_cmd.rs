@@ -40,13 +40,11 @@ pub fn run(scenario: &str, out: Option<&Path>) -> Result<RobotMetricsFile> {
 }
 
 fn default_out(scn: &RobotScenario) -> PathBuf {
-    let name = file_safe(&scn.name);
-    let name = if name.chars().all(|c| c == '.') {
-        "scenario".to_string()
-    } else {
-        name
-    };
-    Path::new("results").join(name)
+    // As for scalar scenarios: an empty name, `.` or `..` would write above results/.
+    match file_safe(&scn.name) {
+        n if n.chars().all(|c| c == '.') => Path::new("results").join("scenario"),
+        n => Path::new("results").join(n),
+    }
 }
 
 /// Runs a validated robot scenario, writes its files into `out` and prints the table.
@@ -110,9 +108,7 @@ pub fn print_table(file: &RobotMetricsFile) {
         .runs
         .keys()
         .map(|k| k.chars().count())
-        .max()
-        .unwrap_or(0)
-        .max(10);
+        .fold(10, usize::max);
     println!(
         "  {:<w$} {:>6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  stop",
         "run", "joint", "J_peak", "J_viol", "IAE", "J_u", "peak|tau|", "reach t"

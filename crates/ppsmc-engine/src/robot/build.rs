@@ -75,11 +75,13 @@ impl RobotScenario {
     /// Parses and validates TOML text; errors name the key and its line.
     pub fn from_text(text: &str, source_name: &str) -> Result<Self, ScenarioError> {
         let file = RobotFile::parse(text, source_name)?;
-        Self::validate(file).map_err(|(key, message)| ScenarioError {
-            source_name: source_name.into(),
-            line: line_of(text, &key),
-            key: Some(key),
-            message,
+        Self::validate(file).map_err(|(key, message)| {
+            super::error_at(
+                source_name,
+                Some(key.clone()),
+                line_of(text, &key),
+                &message,
+            )
         })
     }
 

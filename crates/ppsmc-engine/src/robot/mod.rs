@@ -215,13 +215,23 @@ impl RobotFile {
     pub fn parse(text: &str, source_name: &str) -> Result<Self, ScenarioError> {
         toml::from_str(text).map_err(|e| {
             let (key, line) = locate_error(text, &e);
-            ScenarioError {
-                source_name: source_name.into(),
-                key,
-                line,
-                message: e.message().trim().to_string(),
-            }
+            error_at(source_name, key, line, e.message().trim())
         })
+    }
+}
+
+/// A robot scenario's error at `key` (and `line`) of `source_name`.
+pub(crate) fn error_at(
+    source_name: &str,
+    key: Option<String>,
+    line: Option<usize>,
+    message: &str,
+) -> ScenarioError {
+    ScenarioError {
+        source_name: source_name.into(),
+        key,
+        line,
+        message: message.to_string(),
     }
 }
 
