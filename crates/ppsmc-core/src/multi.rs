@@ -295,6 +295,89 @@ pub fn kinetic_energy<T: Real, B: RigidBody<T, N> + ?Sized, const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::gain::{HybridGainConfig, InnerLaw};
+    use crate::law::{LawConfig, LawKind};
+    use crate::ppf::{ExpPpf, ExpPpfConfig};
+
+    /// M = [[2, 0.5], [0.5, 1]] + 0.1 cos(q1) I, C q' = (0.1 q2'^2, 0), G = (1, 0.5).
+    struct Toy;
+
+    impl<T: Real> RigidBody<T, 2> for Toy {
+        fn mass(&self, q: &[T; 2]) -> [[T; 2]; 2] {
+            let a = T::lit(0.1) * q[0].cos();
+            [[T::lit(2.0) + a, T::lit(0.5)], [T::lit(0.5), T::one() + a]]
+        }
+        fn coriolis(&self, _q: &[T; 2], qd: &[T; 2]) -> [T; 2] {
+            [T::lit(0.1) * qd[1] * qd[1], T::zero()]
+        }
+        fn gravity(&self, _q: &[T; 2]) -> [T; 2] {
+            [T::one(), T::lit(0.5)]
+        }
+    }
+
+    fn controller<T: Real>(u_max: Option<T>) -> ComputedTorque<T, ExpPpf<T>, Toy, 2> {
+        let ppf = ExpPpf::new(ExpPpfConfig {
+            rho0: T::lit(1.0),
+            rho_inf: T::lit(0.1),
+            lambda: T::one(),
+        })
+        .unwrap();
+        let gain = HybridGainConfig {
+            k0: T::one(),
+            k1: T::one(),
+            gamma: T::lit(0.7),
+            eps0: T::lit(0.3),
+            eps: T::lit(0.01),
+            inner: InnerLaw::Gaussian { lambda: T::one() },
+        };
+        let law = Law::new(LawKind::PpfBarrier, ppf, T::lit(2.0), LawConfig::new(gain)).unwrap();
+        ComputedTorque::new([law, law], Toy, [u_max, None]).unwrap()
+    }
+
+    /// tau = M (q_d'' + u) + C q' + G, in f32 and f64 alike; the limit clips joint 1.
+    #[test]
+    fn computed_torque_is_m_v_plus_c_plus_g_in_f32_and_f64() {
+        let m = JointMeasurement {
+            t: 0.5,
+            q: [0.3, -0.2],
+            qd: [0.1, 0.4],
+            reference: [[0.2, 0.0, 1.5], [0.0, 0.3, -0.5]],
+        };
+        let out = controller::<f64>(None)
+            .step(&mut JointState::default(), &m)
+            .unwrap();
+        let v = [1.5 + out.joints[0].u, -0.5 + out.joints[1].u];
+        assert_eq!(out.v, v);
+        let mm = Toy.mass(&m.q);
+        for i in 0..2 {
+            let want = mm[i][0] * v[0] + mm[i][1] * v[1] + [0.016, 0.0][i] + [1.0, 0.5][i];
+            assert!(
+                (out.tau[i] - want).abs() < 1e-12,
+                "{i}: {} vs {want}",
+                out.tau[i]
+            );
+        }
+        let m32 = JointMeasurement {
+            t: 0.5_f32,
+            q: [0.3, -0.2],
+            qd: [0.1, 0.4],
+            reference: [[0.2, 0.0, 1.5], [0.0, 0.3, -0.5]],
+        };
+        let lim = 0.3_f32;
+        let o32 = controller::<f32>(Some(lim))
+            .step(&mut JointState::default(), &m32)
+            .unwrap();
+        assert!((f64::from(o32.tau_unsat[1]) - out.tau[1]).abs() < 1e-4);
+        assert_eq!(o32.tau[0], lim.copysign(o32.tau_unsat[0]));
+        assert!(o32.saturated[0] && !o32.saturated[1]);
+        // A joint outside its envelope is named.
+        let far = JointMeasurement { q: [0.3, 5.0], ..m };
+        let e = controller::<f64>(None).step(&mut JointState::default(), &far);
+        assert!(
+            matches!(e, Err(MultiStepError::Joint { joint: 1, .. })),
+            "{e:?}"
+        );
+    }
 
     #[test]
     fn cholesky_solves_a_known_system_and_refuses_an_indefinite_one() {
