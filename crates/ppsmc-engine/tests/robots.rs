@@ -69,7 +69,15 @@ fn every_shipped_barrier_design_keeps_every_joint_inside_its_envelope() {
             // disturbance each joint saw (measured along the run).
             if !text.contains("\n[model]") {
                 for (j, e) in &r.effective {
-                    assert!(e.k0_exceeds, "{name} {key} joint {j}: {e:?}");
+                    assert!(e.holds_along_run, "{name} {key} joint {j}: {e:?}");
+                    // The arm's exact bound on M^-1 d covers what the run measured
+                    // (no torque saturation in these runs), and the design meets it.
+                    if let Some(b) = e.bound {
+                        assert_eq!(r.joints[j].saturated_fraction, 0.0, "{name} {key} {j}");
+                        assert!(e.delta_peak <= b * (1.0 + 1e-9), "{name} {key} {j}: {e:?}");
+                        assert!(e.delta_peak >= 0.5 * b, "{name} {key} {j}: the bound is tight: {e:?}");
+                        assert_eq!(e.holds_for_bound, Some(true), "{name} {key} {j}: {e:?}");
+                    }
                 }
             }
             let worst = r.joints.values().map(|m| m.j_peak).fold(0.0, f64::max);

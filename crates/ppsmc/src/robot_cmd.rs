@@ -131,23 +131,35 @@ pub fn print_table(file: &RobotMetricsFile) {
         }
     }
     println!("  (* the worst joint of the run: largest J_peak = max |e|/rho)");
+    print_effective(file);
+}
+
+/// The effective disturbance table.
+fn print_effective(file: &RobotMetricsFile) {
+    let w = file.runs.keys().map(|k| k.chars().count()).fold(10, usize::max);
     println!(
-        "\n  Effective disturbance delta = e'' - u each joint's law saw (s' = -G sgn(s) + delta), measured on the grid"
+        "\n  Effective disturbance delta = e'' - u of each joint (s' = -G sgn(s) + delta); switching = k0 |sgn(eps)|"
     );
     println!(
-        "  {:<w$} {:>6} {:>12} {:>10}  k0 > max|delta| (verified by simulation only)",
-        "run", "joint", "max|delta|", "k0"
+        "  {:<w$} {:>6} {:>12} {:>10} {:>8} {:>12} {:>8}",
+        "run", "joint", "max|delta|", "switching", "holds", "sup|M^-1 d|", "holds"
     );
     for (k, r) in &file.runs {
         for (name, e) in &r.effective {
+            let yn = |b: bool| if b { "yes" } else { "no" };
             println!(
-                "  {:<w$} {:>6} {:>12} {:>10}  {}",
+                "  {:<w$} {:>6} {:>12} {:>10} {:>8} {:>12} {:>8}",
                 k,
                 name,
                 fmt3(e.delta_peak),
-                fmt3(e.k0),
-                if e.k0_exceeds { "yes" } else { "no" }
+                fmt3(e.switching),
+                yn(e.holds_along_run),
+                e.bound.map_or_else(|| "-".into(), fmt3),
+                e.holds_for_bound.map_or("-", yn)
             );
         }
     }
+    println!(
+        "  (max|delta|: measured on the grid, verified by simulation only; sup|M^-1 d|: exact bound for the exact-model arm, valid without torque saturation)"
+    );
 }

@@ -21,8 +21,10 @@ pub struct RobotController<B, const N: usize> {
     pub law: LawKind,
     /// The tube half-width eps of each joint's gain (for the reaching time).
     pub eps: [f64; N],
-    /// Each joint's k0.
-    pub k0: [f64; N],
+    /// Each joint's switching gain at the tube's edge, k0_i |sgn_i(eps_i)|: outside
+    /// the tube the law's switching term is at least this (G >= k0 and every sign
+    /// function grows with |s|).
+    pub switching: [f64; N],
     /// The per-joint laws with computed torque on the nominal model.
     pub ctl: ComputedTorque<f64, ExpPpf<f64>, B, N>,
 }
@@ -43,6 +45,9 @@ pub struct JointSetup<B, const N: usize> {
     pub initial: Vec<JointVec<N>>,
     /// The controllers.
     pub controllers: Vec<RobotController<B, N>>,
+    /// Each joint's bound sup |(M^-1 d)_i| over the workspace when the model is exact
+    /// (computed for the two-link arm: [`super::theory`]); `None` otherwise.
+    pub effective_bound: Option<[f64; N]>,
 }
 
 /// The setups of the built-in robots.
@@ -122,12 +127,19 @@ impl RobotScenario {
             ));
         }
         let setups = match (file.robot, model_spec) {
-            (RobotSpec::TwoLinkArm(p), RobotSpec::TwoLinkArm(m)) => RobotSetups::Arm(joint_setup(
-                &file,
-                TwoLinkArm::new(p).map_err(param("robot"))?,
-                TwoLinkArm::new(m).map_err(param("model"))?,
-                sim.t_end,
-            )?),
+            (RobotSpec::TwoLinkArm(p), RobotSpec::TwoLinkArm(m)) => {
+                let mut s = joint_setup(
+                    &file,
+                    TwoLinkArm::new(p).map_err(param("robot"))?,
+                    TwoLinkArm::new(m).map_err(param("model"))?,
+                    sim.t_end,
+                )?;
+                if p == m {
+                    let d = s.disturbance.each_ref().map(Disturbance::bound);
+                    s.effective_bound = Some(super::theory::arm_effective_bound(&s.plant, d));
+                }
+                RobotSetups::Arm(s)
+            }
             (RobotSpec::QuadrotorAttitude(p), RobotSpec::QuadrotorAttitude(m)) => {
                 RobotSetups::Quad(joint_setup(
                     &file,
@@ -252,6 +264,7 @@ fn joint_setup<B: RigidBody<f64, N> + Clone, const N: usize>(
         disturbance,
         initial,
         controllers,
+        effective_bound: None,
     })
 }
 
@@ -346,7 +359,7 @@ fn controller<B: RigidBody<f64, N> + Clone, const N: usize>(
         label: spec.label.clone().unwrap_or_else(|| key.to_string()),
         law: spec.law,
         eps: gain.map(|g| g.eps),
-        k0: gain.map(|g| g.k0),
+        switching: core::array::from_fn(|i| gain[i].k0 * sign[i].eval(gain[i].eps).abs()),
         ctl,
     })
 }

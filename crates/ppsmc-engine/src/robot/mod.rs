@@ -9,6 +9,7 @@
 
 mod build;
 mod run;
+pub mod theory;
 
 pub use build::{JointSetup, RobotController, RobotScenario, RobotSetups};
 pub use run::{RobotMetricsFile, RobotOutput, RobotRun, RobotRunMetrics, run_robot};

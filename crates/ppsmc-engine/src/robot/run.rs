@@ -86,17 +86,25 @@ impl RobotRun {
 }
 
 /// The effective disturbance delta_i = e_i'' - u_i a joint's law saw along a run
-/// (docs/robots.md): the sliding dynamics are s_i' = -G_i(s_i) sgn(s_i) + delta_i
-/// (barrier and baseline laws), so G_i >= k0_i > sup |delta_i| makes |s_i| decrease
-/// outside the tube. Measured on the grid: verified by simulation only.
+/// (docs/robots.md): the sliding dynamics are s_i' = -G_i(s_i) sgn_i(s_i) + delta_i
+/// (barrier and baseline laws). Outside the tube |s_i| > eps_i the switching term is
+/// at least k0_i |sgn_i(eps_i)| (`switching`), so `switching > delta_peak` says that
+/// |s_i| decreased outside the tube along this run (measured on the grid: verified by
+/// simulation only), and `switching > bound` that it does for every run of the
+/// exact-model loop without torque saturation (the bound of [`super::theory`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Effective {
     /// max_k |delta_i(t_k)| over the run's grid points.
     pub delta_peak: f64,
-    /// The joint's k0.
-    pub k0: f64,
-    /// Whether k0 > delta_peak.
-    pub k0_exceeds: bool,
+    /// k0_i |sgn_i(eps_i)|.
+    pub switching: f64,
+    /// Whether switching > delta_peak (along this run).
+    pub holds_along_run: bool,
+    /// sup |(M^-1 d)_i| over the workspace (exact model, two-link arm), else null.
+    pub bound: Option<f64>,
+    /// Whether switching > bound (null without a bound). Valid while the torque limit
+    /// is not reached: see the joint's `saturated_fraction`.
+    pub holds_for_bound: Option<bool>,
 }
 
 /// One entry of a robot scenario's `metrics.json`.
@@ -197,14 +205,17 @@ fn run_setup<B: RigidBody<f64, N>, const N: usize>(
             );
             let (joints, traces): (Vec<Metrics>, Vec<Trace>) =
                 rec.joints.into_iter().map(|(m, t)| (m.finish(), t)).unzip();
-            let effective = rec
-                .delta_peak
-                .iter()
-                .zip(&c.k0)
-                .map(|(d, k0)| Effective {
-                    delta_peak: *d,
-                    k0: *k0,
-                    k0_exceeds: k0 > d,
+            let effective = (0..N)
+                .map(|i| {
+                    let (d, sw) = (rec.delta_peak[i], c.switching[i]);
+                    let bound = s.effective_bound.map(|b| b[i]);
+                    Effective {
+                        delta_peak: d,
+                        switching: sw,
+                        holds_along_run: sw > d,
+                        bound,
+                        holds_for_bound: bound.map(|b| sw > b),
+                    }
                 })
                 .collect();
             let reference = traces

@@ -1,5 +1,5 @@
 //! The two-link arm of `scenarios/robots/two-link-regulation.toml` with its barrier
-//! design (k0 = 4 and 12), shared by `benches/robot.rs` and `examples/robot_runs.rs`.
+//! design (k0 = 5 and 14), shared by `benches/robot.rs` and `examples/robot_runs.rs`.
 #![allow(dead_code)]
 use ppsmc_core::multi::ComputedTorque;
 use ppsmc_core::prelude::*;
@@ -22,7 +22,7 @@ pub fn arm_loop() -> ArmLoop {
         lambda: 1.5,
     })
     .expect("ppf");
-    // k0 = 4 on joint 1 and 12 on joint 2, as the scenario.
+    // k0 = 5 on joint 1 and 14 on joint 2, as the scenario.
     let gain = |k0: f64| HybridGainConfig {
         k0,
         k1: 4.0,
@@ -32,10 +32,10 @@ pub fn arm_loop() -> ArmLoop {
         inner: InnerLaw::Gaussian { lambda: 2.0 },
     };
     let law = |k0: f64| {
-        let cfg = LawConfig::new(gain(k0)).with_sign(SignFn::Smooth { delta: 0.02 });
+        let cfg = LawConfig::new(gain(k0)).with_sign(SignFn::Smooth { delta: 0.002 });
         Law::new(LawKind::PpfBarrier, ppf, 3.0, cfg).expect("law")
     };
-    let laws = [law(4.0), law(12.0)];
+    let laws = [law(5.0), law(14.0)];
     let ctl = ComputedTorque::new(laws, arm, [Some(80.0), Some(40.0)]).expect("ctl");
     let dist = [
         Signal::Sine {
