@@ -75,7 +75,10 @@ fn every_shipped_barrier_design_keeps_every_joint_inside_its_envelope() {
                     if let Some(b) = e.bound {
                         assert_eq!(r.joints[j].saturated_fraction, 0.0, "{name} {key} {j}");
                         assert!(e.delta_peak <= b * (1.0 + 1e-9), "{name} {key} {j}: {e:?}");
-                        assert!(e.delta_peak >= 0.5 * b, "{name} {key} {j}: the bound is tight: {e:?}");
+                        assert!(
+                            e.delta_peak >= 0.5 * b,
+                            "{name} {key} {j}: the bound is tight: {e:?}"
+                        );
                         assert_eq!(e.holds_for_bound, Some(true), "{name} {key} {j}: {e:?}");
                     }
                 }

@@ -136,7 +136,11 @@ pub fn print_table(file: &RobotMetricsFile) {
 
 /// The effective disturbance table.
 fn print_effective(file: &RobotMetricsFile) {
-    let w = file.runs.keys().map(|k| k.chars().count()).fold(10, usize::max);
+    let w = file
+        .runs
+        .keys()
+        .map(|k| k.chars().count())
+        .fold(10, usize::max);
     println!(
         "\n  Effective disturbance delta = e'' - u of each joint (s' = -G sgn(s) + delta); switching = k0 |sgn(eps)|"
     );

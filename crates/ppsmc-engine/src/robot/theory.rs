@@ -70,8 +70,14 @@ mod tests {
                 }
             }
             for i in 0..2 {
-                assert!(seen[i] <= bound[i] * (1.0 + 1e-12), "{payload} {i}: {seen:?} {bound:?}");
-                assert!(seen[i] >= bound[i] * (1.0 - 1e-6), "{payload} {i}: {seen:?} {bound:?}");
+                assert!(
+                    seen[i] <= bound[i] * (1.0 + 1e-12),
+                    "{payload} {i}: {seen:?} {bound:?}"
+                );
+                assert!(
+                    seen[i] >= bound[i] * (1.0 - 1e-6),
+                    "{payload} {i}: {seen:?} {bound:?}"
+                );
             }
         }
     }
