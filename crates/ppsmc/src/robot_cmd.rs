@@ -101,14 +101,18 @@ pub fn run_scenario(scn: &RobotScenario, out: &Path) -> Result<RobotMetricsFile>
     Ok(output.metrics)
 }
 
+/// The width of the run column (at least 10).
+fn key_width(file: &RobotMetricsFile) -> usize {
+    file.runs
+        .keys()
+        .map(|k| k.chars().count())
+        .fold(10, usize::max)
+}
+
 /// Prints one line per run and joint.
 pub fn print_table(file: &RobotMetricsFile) {
     println!("\nRobot scenario `{}` ({})", file.scenario, file.robot);
-    let w = file
-        .runs
-        .keys()
-        .map(|k| k.chars().count())
-        .fold(10, usize::max);
+    let w = key_width(file);
     println!(
         "  {:<w$} {:>6} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}  stop",
         "run", "joint", "J_peak", "J_viol", "IAE", "J_u", "peak|tau|", "reach t"
@@ -136,11 +140,7 @@ pub fn print_table(file: &RobotMetricsFile) {
 
 /// The effective disturbance table.
 fn print_effective(file: &RobotMetricsFile) {
-    let w = file
-        .runs
-        .keys()
-        .map(|k| k.chars().count())
-        .fold(10, usize::max);
+    let w = key_width(file);
     println!(
         "\n  Effective disturbance delta = e'' - u of each joint (s' = -G sgn(s) + delta); switching = k0 |sgn(eps)|"
     );
