@@ -175,9 +175,33 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
     }
 }
 
+/// Robot scenarios run with `ppsmc run` only: `check`, `tune` and `falsify` say so
+/// (exit 2) instead of failing on the unknown `[robot]` table.
+fn refuse_robot(command: &Command) -> Result<(), Failure> {
+    let (name, scenario) = match command {
+        Command::Check { scenario, .. } => ("check", scenario),
+        Command::Tune { scenario, .. } => ("tune", scenario),
+        Command::Falsify { scenario, .. } => ("falsify", scenario),
+        _ => return Ok(()),
+    };
+    if !crate::robot_cmd::is_robot(scenario) {
+        return Ok(());
+    }
+    Err(scenario::ScenarioError {
+        source_name: scenario.clone(),
+        key: Some("robot".into()),
+        line: None,
+        message: format!(
+            "a robot scenario runs with `ppsmc run {scenario}`; `ppsmc {name}` covers scalar plants only so far (the per-joint analysis is in docs/robots.md)"
+        ),
+    }
+    .into())
+}
+
 /// Runs a parsed command line; the error carries the exit code.
 pub fn run(cli: Cli) -> Result<u8, Failure> {
     warn_if_shadowed(&cli.command);
+    refuse_robot(&cli.command)?;
     match cli.command {
         Command::Check { scenario, json } => crate::check_cmd::run(&scenario, json),
         Command::Tune {
