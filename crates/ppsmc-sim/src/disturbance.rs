@@ -276,14 +276,41 @@ fn sum_value(parts: &[Signal], t: f64) -> f64 {
 }
 
 /// A seeded, bounded random signal (piecewise linear between random knots).
-#[derive(Debug, Clone, PartialEq)]
+///
+/// Knot k is `bound (2 u_k - 1)`, u_k the k-th `f64` of ChaCha8 seeded with the seed.
+/// The knots are generated in chunks of [`RandomSignal::CHUNK`] on first use (the
+/// generator jumps to a chunk's first word), so a long horizon costs memory only for
+/// the part a run reaches, and every knot up to the horizon exists: the signal never
+/// holds a value it was not drawn to hold (at most [`RandomSignal::MAX_KNOTS`] knots;
+/// scenario and sweep files with more are refused at load).
+#[derive(Debug, Clone)]
 pub struct RandomSignal {
     bound: f64,
     tau: f64,
-    knots: Vec<f64>,
+    seed: u64,
+    n: u64,
+    chunks: Box<[std::sync::OnceLock<Box<[f64]>>]>,
+}
+
+impl PartialEq for RandomSignal {
+    fn eq(&self, o: &Self) -> bool {
+        (self.bound, self.tau, self.seed, self.n) == (o.bound, o.tau, o.seed, o.n)
+    }
 }
 
 impl RandomSignal {
+    /// Knots per chunk generated at once (2^16: 512 KiB).
+    pub const CHUNK: u64 = 1 << 16;
+    /// At most this many knots (2^34, about 1.7e10); more are cut to this many (the
+    /// loaders refuse such a signal first, naming the key).
+    pub const MAX_KNOTS: u64 = 1 << 34;
+
+    /// The number of knots over `[0, t_end]`: `ceil(t_end / tau) + 2` (infinite or above
+    /// [`Self::MAX_KNOTS`] when `tau` is too small for the horizon).
+    pub fn knots_for(tau: f64, t_end: f64) -> f64 {
+        (t_end.max(0.0) / tau).ceil() + 2.0
+    }
+
     /// Knots every `tau` s over [0, t_end] (plus one), values uniform in [-bound, bound]
     /// drawn from ChaCha8 seeded with `seed`. The same seed gives the same signal on
     /// every machine. `tau` and `t_end` must be > 0 and `bound` >= 0.
@@ -294,24 +321,116 @@ impl RandomSignal {
             0.1
         };
         let bound = if bound.is_finite() { bound.abs() } else { 0.0 };
-        let n = ((t_end.max(0.0) / tau).ceil() as usize).min(10_000_000) + 2;
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let knots = (0..n)
-            .map(|_| bound * (2.0 * rng.random::<f64>() - 1.0))
+        let k = Self::knots_for(tau, t_end);
+        let n = if k.is_finite() && k < Self::MAX_KNOTS as f64 {
+            k as u64
+        } else {
+            Self::MAX_KNOTS
+        };
+        let chunks = (0..n.div_ceil(Self::CHUNK))
+            .map(|_| std::sync::OnceLock::new())
             .collect();
-        Self { bound, tau, knots }
+        Self {
+            bound,
+            tau,
+            seed,
+            n,
+            chunks,
+        }
     }
-    /// d(t), linear between knots; held at the last knot past the end.
+
+    /// The number of knots.
+    pub fn knots(&self) -> u64 {
+        self.n
+    }
+
+    /// Chunk `c` of the knots: the generator advanced to word `2 c CHUNK` (each `f64`
+    /// takes one `u64`, two words).
+    #[cold]
+    fn chunk(&self, c: u64) -> Box<[f64]> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        rng.set_word_pos(u128::from(2 * c * Self::CHUNK));
+        let len = (self.n - c * Self::CHUNK).min(Self::CHUNK);
+        (0..len)
+            .map(|_| self.bound * (2.0 * rng.random::<f64>() - 1.0))
+            .collect()
+    }
+
+    /// Knot `i` (none past the last).
+    #[inline]
+    fn knot(&self, i: u64) -> Option<f64> {
+        if i >= self.n {
+            return None;
+        }
+        let c = i / Self::CHUNK;
+        let chunk = self.chunks.get(c as usize)?.get_or_init(|| self.chunk(c));
+        chunk.get((i % Self::CHUNK) as usize).copied()
+    }
+
+    /// d(t), linear between knots; held at the last knot past the end (after t_end +
+    /// tau, beyond every horizon the signal was built for).
     #[inline]
     pub fn value(&self, t: f64) -> f64 {
         let p = (t.max(0.0)) / self.tau;
-        let i = p.floor() as usize;
-        let w = p - i as f64;
-        match (self.knots.get(i), self.knots.get(i + 1)) {
+        let f = p.floor();
+        let i = if f < self.n as f64 { f as u64 } else { self.n };
+        let w = p - f;
+        match (self.knot(i), self.knot(i + 1)) {
             (Some(a), Some(b)) => a + w * (b - a),
-            (Some(a), None) => *a,
-            _ => self.knots.last().copied().unwrap_or(0.0),
+            (Some(a), None) => a,
+            _ => self
+                .n
+                .checked_sub(1)
+                .and_then(|l| self.knot(l))
+                .unwrap_or(0.0),
         }
+    }
+}
+
+#[cfg(test)]
+mod random_tests {
+    use super::*;
+
+    /// The knots as the signal drew them before chunks: one generator, in order.
+    fn sequential(bound: f64, n: usize, seed: u64) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| bound * (2.0 * rng.random::<f64>() - 1.0))
+            .collect()
+    }
+
+    #[test]
+    fn chunked_knots_are_the_sequential_generator_s_bit_for_bit() {
+        let n = 3 * RandomSignal::CHUNK as usize + 17;
+        let tau = 1e-3;
+        let r = RandomSignal::new(0.5, tau, (n - 2) as f64 * tau, 9);
+        assert_eq!(r.knots(), n as u64);
+        let want = sequential(0.5, n, 9);
+        // Read the chunks out of order: each one is generated from its own jump.
+        for i in [
+            n - 1,
+            5,
+            2 * RandomSignal::CHUNK as usize + 3,
+            0,
+            RandomSignal::CHUNK as usize,
+        ] {
+            assert_eq!(r.knot(i as u64), Some(want[i]), "knot {i}");
+        }
+        assert_eq!(r.value(5.0 * tau), want[5]);
+        assert_eq!(r.knot(n as u64), None);
+    }
+
+    #[test]
+    fn a_signal_past_ten_million_knots_keeps_varying() {
+        // tau = 1e-6 over 20 s: 2e7 knots (the signal used to hold its value after 1e7).
+        let r = RandomSignal::new(1.0, 1e-6, 20.0, 3);
+        assert_eq!(r.knots(), 20_000_002);
+        let late: Vec<f64> = (0..5).map(|k| r.value(15.0 + k as f64 * 1e-6)).collect();
+        assert!(late.windows(2).all(|w| w[0] != w[1]), "{late:?}");
+        assert!(late.iter().all(|v| v.abs() <= 1.0));
+        // Far past the horizon the last knot is held (no panic, no index overflow).
+        assert_eq!(r.value(1e300), r.value(1e299));
+        assert!(RandomSignal::new(1.0, 1e-300, 1e300, 1).knots() == RandomSignal::MAX_KNOTS);
     }
 }
 

@@ -149,6 +149,10 @@ pub enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+        /// Re-simulate N runs chosen at random (seeded by the sweep's fingerprint) and
+        /// refuse the merge on any bit difference (0: only the checks of every row).
+        #[arg(long, value_name = "N", default_value_t = ppsmc_engine::sweep::DEFAULT_VERIFY)]
+        verify: u64,
     },
 }
 
@@ -255,8 +259,8 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             }
             Ok(0)
         }
-        Command::Merge { dirs, out } => {
-            let s = crate::sweep_cmd::merge(&dirs, &out)?;
+        Command::Merge { dirs, out, verify } => {
+            let s = crate::sweep_cmd::merge(&dirs, &out, verify)?;
             crate::sweep_cmd::print_report(&s, &out, None);
             Ok(0)
         }

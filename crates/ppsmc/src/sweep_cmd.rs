@@ -79,10 +79,10 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
     Ok(r)
 }
 
-/// Joins shard folders into `out` (see [`ppsmc_engine::sweep::merge`]) and draws the
-/// figure.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
-    let r = sweep::merge(dirs, out)?;
+/// Joins shard folders into `out`, re-simulating `verify` runs (see
+/// [`ppsmc_engine::sweep::merge_verified`]), and draws the figure.
+pub fn merge(dirs: &[PathBuf], out: &Path, verify: u64) -> Result<Summary> {
+    let r = sweep::merge_verified(dirs, out, verify)?;
     draw_figures(out, &r.manifest, &r.summary, None);
     Ok(r.summary)
 }

@@ -155,6 +155,16 @@ fn signal(spec: &SignalSpec, key: &str, t_end: f64) -> Result<Signal, (String, S
             if tau <= 0.0 {
                 return Err((format!("{key}.tau"), "tau must be > 0".into()));
             }
+            let knots = RandomSignal::knots_for(tau, t_end);
+            if !(knots <= RandomSignal::MAX_KNOTS as f64) {
+                return Err((
+                    format!("{key}.tau"),
+                    format!(
+                        "tau = {tau} s gives {knots:e} knots over t_end = {t_end} s; at most {} (2^34) knots per random signal: use a larger tau",
+                        RandomSignal::MAX_KNOTS
+                    ),
+                ));
+            }
             Signal::Random(RandomSignal::new(b, tau, t_end, *seed))
         }
         SignalSpec::Sum { parts } => Signal::Sum(

@@ -257,6 +257,10 @@ pub struct Manifest {
     pub shard: [u64; 2],
     /// Runs in this folder.
     pub runs_in_shard: u64,
+    /// The base scenario's text and source name when the base is a file (not in
+    /// `sweep.json`: `shard.json` keeps it, so that `merge` can rebuild the sweep).
+    #[serde(skip)]
+    pub base_text: Option<(String, String)>,
 }
 
 /// FNV-1a 64 of `bytes`, as 16 hex digits.

@@ -4,6 +4,9 @@
 use super::file::{Axis, Draw, E1Draw, Manifest, McDisturbance, McSpec, SweepFile, fnv1a};
 use super::grid::{Ctx, axis_values, describe_point, grid_indices, point_scenario};
 use super::{FORMAT, MAX_GRID_POINTS, MAX_RUNS};
+
+/// The knot spacing of a `[monte_carlo]` random disturbance without `tau`, s.
+pub(crate) const DEFAULT_TAU: f64 = 0.05;
 use crate::scenario::{self, ControllerDef, Scenario, ScenarioError};
 use ppsmc_sim::prelude::*;
 use std::path::{Path, PathBuf};
@@ -59,6 +62,51 @@ impl Sweep {
         let ctx = Ctx { text, source };
         let file = parse_file(&ctx)?;
         let (base_text, base_source) = base_text(&ctx, &file, dir)?;
+        Self::from_file(&ctx, &file, base_text, base_source, default_name)
+    }
+
+    /// The sweep that `sweep.json` `m` defines, with its base scenario's text (from
+    /// `shard.json` for a base given as a path): what `merge` checks shards against.
+    /// The fingerprint is recomputed, never copied from `m`.
+    pub(crate) fn from_manifest(
+        m: &Manifest,
+        base_text: Option<(String, String)>,
+        source: &str,
+    ) -> Result<Self, ScenarioError> {
+        let grid = m
+            .axes
+            .iter()
+            .map(|a| {
+                let vals = a.values.iter().map(|&v| toml::Value::Float(v)).collect();
+                (a.key.clone(), toml::Value::Array(vals))
+            })
+            .collect();
+        let file = SweepFile {
+            name: Some(m.name.clone()),
+            description: m.description.clone(),
+            base: m.base.clone(),
+            controller: m.controller.clone(),
+            grid,
+            monte_carlo: m.monte_carlo.clone(),
+            traces: m.traces.clone(),
+            plot: m.plot,
+        };
+        let ctx = Ctx { text: "", source };
+        let (text, base_source) = match base_text {
+            Some(b) => b,
+            None => self::base_text(&ctx, &file, None)?,
+        };
+        Self::from_file(&ctx, &file, text, base_source, &m.name)
+    }
+
+    /// A parsed sweep file with its base scenario's text.
+    fn from_file(
+        ctx: &Ctx<'_>,
+        file: &SweepFile,
+        base_text: String,
+        base_source: String,
+        default_name: &str,
+    ) -> Result<Self, ScenarioError> {
         let base = Scenario::from_text(&base_text, &base_source)?;
         if base.controller(&file.controller).is_none() {
             return Err(ctx.err(
@@ -107,12 +155,16 @@ impl Sweep {
             fingerprint: String::new(),
             shard: [0, 1],
             runs_in_shard: counts.runs_total,
+            base_text: None,
         };
         manifest.fingerprint = fnv1a(
             serde_json::to_string(&manifest)
                 .unwrap_or_default()
                 .as_bytes(),
         );
+        if !scenario::BUILTIN.iter().any(|(n, _)| *n == file.base) {
+            manifest.base_text = Some((base_text, base_source));
+        }
         Ok(Self { manifest, points })
     }
 
@@ -343,6 +395,16 @@ fn check_draw(
     if lo > hi {
         return Err(ctx.err(parts, format!("range [{lo}, {hi}] has lo > hi")));
     }
+    if !(hi - lo).is_finite() {
+        // A draw is lo + (hi - lo) u: an infinite width makes every value non-finite.
+        return Err(ctx.err(
+            parts,
+            format!(
+                "range [{lo}, {hi}]: its width hi - lo overflows (a draw is lo + (hi - lo) u); \
+                 use a range narrower than 1.7e308"
+            ),
+        ));
+    }
     if !(rule(lo) && rule(hi)) {
         return Err(ctx.err(parts, format!("values must be {what}")));
     }
@@ -390,7 +452,14 @@ fn check_mc(
             check_dist(ctx, "bound", bound, |v| v >= 0.0, ">= 0")?;
             let t_end = scn.sim.t_end;
             let rule = |v: f64| v >= 1e-6 * t_end && v > 0.0;
-            check_dist(ctx, "tau", tau, rule, "> 0 (and at least 1e-6 t_end)")?;
+            // The default tau (0.05 s) obeys the rule too: checked as if written.
+            let tau = Some(tau.unwrap_or(Draw::Fixed(DEFAULT_TAU)));
+            let what = if t_end > 0.05e6 {
+                "> 0 and at least 1e-6 t_end (the default tau is 0.05 s: set `tau`)"
+            } else {
+                "> 0 (and at least 1e-6 t_end)"
+            };
+            check_dist(ctx, "tau", tau, rule, what)?;
         }
         None => {}
     }

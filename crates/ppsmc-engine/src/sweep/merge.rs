@@ -1,15 +1,39 @@
-//! Merging shard folders into the files of the unsharded sweep.
+//! Merging shard folders into the files of the unsharded sweep, after checking every
+//! row against the sweep's definition.
+//!
+//! # What is checked
+//!
+//! - `sweep.json` of every shard: the same sweep (the sweep is rebuilt from the first
+//!   shard's `sweep.json` and its base scenario, built in or kept in `shard.json`; the
+//!   fingerprint is recomputed, never trusted, and every shard's definition must equal
+//!   the rebuilt one), all N shards, each once;
+//! - `shard.json`: the SHA-256 of the shard's rows as ppsmc wrote them
+//!   ([`runs_csv::rows_hash`](super::runs_csv)); the rows read back and written again
+//!   must hash to it, so a file that differs only in row order, CRLF line ends or a
+//!   final newline merges byte-identically and any edited cell is refused;
+//! - every row ([`super::verify::check_row`]): its grid point and axis values, its seed
+//!   and draws recomputed, `infeasible_initial` exactly when e1(0) is outside the
+//!   envelope, every metric of a simulated run present, no impossible value;
+//! - `--verify N`: N runs chosen with a generator seeded by the fingerprint are
+//!   simulated again and must match bit for bit.
+//!
+//! A trace `trace_<i>.csv` is taken only from the shard that owns run i.
 
 use super::FORMAT;
 use super::file::Manifest;
+use super::load::Sweep;
 use super::record::Record;
 use super::run::finish;
-use super::runs_csv::{RowWriter, header, line_at, parse_row, reader};
+use super::runs_csv::{RowWriter, SHARD_FORMAT, ShardFile, header, line_at, parse_row, reader};
 use super::summary::Summary;
+use super::verify;
 use crate::error::{Error, Result};
 use crate::output::{create_out_dir, write_atomic};
 use crate::scenario::ScenarioError;
 use std::path::{Path, PathBuf};
+
+/// Runs re-simulated by default by `merge` (`--verify`).
+pub const DEFAULT_VERIFY: u64 = 8;
 
 /// What a merge wrote.
 #[derive(Debug, Clone)]
@@ -18,6 +42,8 @@ pub struct MergeReport {
     pub manifest: Manifest,
     /// `summary.json` as written.
     pub summary: Summary,
+    /// The runs re-simulated and found identical.
+    pub verified: Vec<u64>,
 }
 
 /// A merge input error (exit code 2), naming the folder or file.
@@ -35,28 +61,53 @@ fn merge_err(dir: &Path, message: impl Into<String>) -> Error {
 type Rows = Vec<(u64, Record)>;
 
 /// Joins shard folders into `out`: the same `runs.csv`, `summary.json` and `sweep.json`
-/// as the unsharded sweep (the caller draws the figure). Trace files of the shards are
-/// copied.
+/// as the unsharded sweep (the caller draws the figure), re-simulating
+/// [`DEFAULT_VERIFY`] runs. See [`merge_verified`].
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport> {
+    merge_verified(dirs, out, DEFAULT_VERIFY)
+}
+
+/// [`merge`], re-simulating `verify` runs (module docs); every refusal is an input error
+/// (exit code 2) naming the shard folder, the run and the column.
+pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: u64) -> Result<MergeReport> {
     if dirs.is_empty() {
         return Err(merge_err(out, "no shard folders given"));
     }
     refuse_shard_as_out(dirs, out)?;
     let mut manifests: Vec<Manifest> = Vec::new();
     let mut lines: Rows = Vec::new();
+    let mut sweep: Option<Sweep> = None;
     for d in dirs {
         let m = read_manifest(d, dirs, &manifests)?;
-        let rows = read_rows(d, &m)?;
+        let sf = read_shard_file(d, &m)?;
+        let sw = match sweep.take() {
+            Some(sw) => sw,
+            None => rebuild(d, &m, &sf)?,
+        };
+        same_definition(d, &m, &sw.manifest)?;
+        let rows = read_rows(d, &m, &sw, &sf)?;
         lines.extend(rows);
         manifests.push(m);
+        sweep = Some(sw);
     }
-    let Some(first) = manifests.first() else {
+    let (Some(first), Some(sweep)) = (manifests.first(), sweep) else {
         return Err(merge_err(out, "no shard folders given"));
     };
     check_coverage(out, &manifests, &mut lines)?;
+    let mut verified = Vec::new();
+    for i in verify::chosen_runs(&sweep.manifest.fingerprint, first.runs_total, verify) {
+        let Some((_, rec)) = lines.get(i as usize) else {
+            continue;
+        };
+        let owner = owner_dir(dirs, &manifests, i);
+        verify::resimulate(&sweep, rec)
+            .map_err(|e| merge_err(&owner.join("runs.csv"), format!("run {i}: {e}")))?;
+        verified.push(i);
+    }
     let mut m = first.clone();
     m.shard = [0, 1];
     m.runs_in_shard = m.runs_total;
+    m.base_text = sweep.manifest.base_text.clone();
     let recs: Vec<Record> = lines.into_iter().map(|(_, r)| r).collect();
     create_out_dir(out)?;
     // Each row written again as the unsharded sweep writes it.
@@ -65,20 +116,113 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport> {
         w.write(r)?;
     }
     w.finish()?;
-    for d in dirs {
-        for &i in &m.traces {
-            let p = d.join(format!("trace_{i}.csv"));
-            if p.exists() {
-                let bytes = std::fs::read(&p).map_err(|e| Error::io(&p, e))?;
-                write_atomic(&out.join(format!("trace_{i}.csv")), &bytes)?;
-            }
+    for &i in &m.traces {
+        // Only the shard that ran run i has its trace.
+        let p = owner_dir(dirs, &manifests, i).join(format!("trace_{i}.csv"));
+        if p.exists() {
+            let bytes = std::fs::read(&p).map_err(|e| Error::io(&p, e))?;
+            write_atomic(&out.join(format!("trace_{i}.csv")), &bytes)?;
         }
     }
     let summary = finish(out, &m, &recs)?;
     Ok(MergeReport {
         manifest: m,
         summary,
+        verified,
     })
+}
+
+/// The folder of the shard that owns run `i`.
+fn owner_dir(dirs: &[PathBuf], manifests: &[Manifest], i: u64) -> PathBuf {
+    manifests
+        .iter()
+        .zip(dirs)
+        .find(|(m, _)| m.shard[1] > 0 && i % m.shard[1] == m.shard[0])
+        .map(|(_, d)| d.clone())
+        .unwrap_or_default()
+}
+
+/// The `shard.json` of shard folder `d`.
+fn read_shard_file(d: &Path, m: &Manifest) -> Result<ShardFile> {
+    let p = d.join("shard.json");
+    let text = std::fs::read_to_string(&p).map_err(|e| {
+        merge_err(
+            d,
+            format!(
+                "cannot read shard.json ({e}): it holds the hash of the shard's rows; a \
+                 shard folder written by an older ppsmc must be run again"
+            ),
+        )
+    })?;
+    let sf: ShardFile =
+        serde_json::from_str(&text).map_err(|e| merge_err(&p, format!("shard.json: {e}")))?;
+    if sf.format != SHARD_FORMAT {
+        return Err(merge_err(
+            &p,
+            format!("format `{}`, expected `{SHARD_FORMAT}`", sf.format),
+        ));
+    }
+    if sf.shard != m.shard || sf.fingerprint != m.fingerprint {
+        return Err(merge_err(
+            &p,
+            format!(
+                "shard.json is of shard {}/{} of sweep {}, sweep.json of shard {}/{} of {}",
+                sf.shard[0], sf.shard[1], sf.fingerprint, m.shard[0], m.shard[1], m.fingerprint
+            ),
+        ));
+    }
+    Ok(sf)
+}
+
+/// The sweep that the first shard's `sweep.json` defines, rebuilt and revalidated.
+fn rebuild(d: &Path, m: &Manifest, sf: &ShardFile) -> Result<Sweep> {
+    let base = sf.base.as_ref().map(|b| (b.text.clone(), b.source.clone()));
+    let src = d.join("sweep.json").display().to_string();
+    Sweep::from_manifest(m, base, &src)
+        .map_err(|e| merge_err(d, format!("sweep.json does not define a valid sweep: {e}")))
+}
+
+/// Shard `d`'s `sweep.json` is the rebuilt definition `want` (shard fields apart), its
+/// fingerprint the recomputed one.
+fn same_definition(d: &Path, m: &Manifest, want: &Manifest) -> Result<()> {
+    let as_value = |x: &Manifest| {
+        let mut x = x.clone();
+        x.shard = [0, 1];
+        x.runs_in_shard = x.runs_total;
+        serde_json::to_value(&x).unwrap_or_default()
+    };
+    let (got, exp) = (as_value(m), as_value(want));
+    if let (Some(g), Some(e)) = (got.as_object(), exp.as_object()) {
+        for (k, ev) in e {
+            let gv = g.get(k).unwrap_or(&serde_json::Value::Null);
+            if gv != ev {
+                let what = if k == "fingerprint" {
+                    "the fingerprint recomputed from the definition".to_string()
+                } else {
+                    format!("the value that the definition gives, {ev}")
+                };
+                return Err(merge_err(
+                    &d.join("sweep.json"),
+                    format!("field `{k}` is {gv}, not {what}"),
+                ));
+            }
+        }
+    }
+    let runs = super::run::Shard {
+        k: m.shard[0],
+        n: m.shard[1],
+    }
+    .runs_of(m.runs_total);
+    if m.runs_in_shard != runs {
+        return Err(merge_err(
+            &d.join("sweep.json"),
+            format!(
+                "field `runs_in_shard` is {}, but shard {}/{} of {} runs holds {runs}",
+                m.runs_in_shard, m.shard[0], m.shard[1], m.runs_total
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Writing into a shard folder would overwrite that shard (a folder that does not
@@ -147,8 +291,9 @@ fn read_manifest(d: &Path, dirs: &[PathBuf], manifests: &[Manifest]) -> Result<M
     Ok(m)
 }
 
-/// The rows of shard folder `d`'s `runs.csv`, each checked against its manifest `m`.
-fn read_rows(d: &Path, m: &Manifest) -> Result<Rows> {
+/// The rows of shard folder `d`'s `runs.csv`, each checked against its manifest `m` and
+/// the sweep's definition, their hash against `shard.json`.
+fn read_rows(d: &Path, m: &Manifest, sweep: &Sweep, sf: &ShardFile) -> Result<Rows> {
     let csv = d.join("runs.csv");
     let text = std::fs::read_to_string(&csv)
         .map_err(|e| merge_err(d, format!("cannot read runs.csv ({e})")))?;
@@ -167,7 +312,9 @@ fn read_rows(d: &Path, m: &Manifest) -> Result<Rows> {
             .and_then(|s| s.parse().ok())
             .ok_or_else(|| merge_err(d, format!("runs.csv line {}: bad index", line())))?;
         check_index(d, &csv, m, &line, idx)?;
-        let rec = parse_row(m, &row).map_err(|e| merge_err(&csv, format!("run {idx}: {e}")))?;
+        let rec = parse_row(m, &row)
+            .and_then(|rec| verify::check_row(sweep, &rec, &row).map(|()| rec))
+            .map_err(|e| merge_err(&csv, format!("line {}, run {idx}: {e}", line())))?;
         rows.push((idx, rec));
     }
     if rows.len() as u64 != m.runs_in_shard {
@@ -177,6 +324,19 @@ fn read_rows(d: &Path, m: &Manifest) -> Result<Rows> {
                 "runs.csv has {} runs, sweep.json says {}",
                 rows.len(),
                 m.runs_in_shard
+            ),
+        ));
+    }
+    rows.sort_by_key(|(i, _)| *i);
+    let hash = super::runs_csv::rows_hash(m, rows.iter().map(|(_, r)| r));
+    if hash != sf.rows_sha256 || rows.len() as u64 != sf.rows {
+        return Err(merge_err(
+            &csv,
+            format!(
+                "the rows are not the ones this shard wrote: their SHA-256 is {hash}, \
+                 shard.json has {} ({} rows); a cell was edited (a metric cannot be \
+                 recomputed without simulating, so the hash guards it)",
+                sf.rows_sha256, sf.rows
             ),
         ));
     }

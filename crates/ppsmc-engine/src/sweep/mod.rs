@@ -133,13 +133,14 @@ mod record;
 mod run;
 mod runs_csv;
 mod summary;
+mod verify;
 
 pub use file::{
     Axis, Draw, E1Draw, METRICS, Manifest, McDisturbance, McInitial, McSpec, MetricName, PlotSpec,
     Stat, SweepFile,
 };
 pub use load::Sweep;
-pub use merge::{MergeReport, merge};
+pub use merge::{DEFAULT_VERIFY, MergeReport, merge, merge_verified};
 pub use record::{Record, StopCode};
 pub use run::{NoProgress, Progress, Shard, SweepOptions, SweepReport, run_sweep};
 pub use summary::{

@@ -23,6 +23,18 @@ fn opt(v: Option<f64>) -> String {
     v.map(num).unwrap_or_default()
 }
 
+/// A metric for CSV: shortest round-trip form, `inf`, `-inf` or `nan` when not finite
+/// (an empty cell is an absent value, never a non-finite one).
+pub(super) fn token(v: f64) -> String {
+    if v.is_nan() {
+        "nan".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.into()
+    } else {
+        format!("{v:?}")
+    }
+}
+
 fn int(v: Option<u64>) -> String {
     v.map(|v| v.to_string()).unwrap_or_default()
 }
@@ -122,19 +134,20 @@ pub(super) fn cells(m: &Manifest, r: &Record) -> Vec<String> {
         _ => c.extend(["", "", ""].map(String::from)),
     }
     c.extend(r.params.iter().map(|v| num(*v)));
-    c.extend(
-        [
-            r.x0[0], r.x0[1], r.j_u, r.j_peak, r.j_viol, r.iae, r.ise, r.peak_u,
-        ]
-        .map(num),
-    );
-    c.push(opt(r.reaching_time));
-    c.extend([r.chattering, r.saturated_fraction].map(num));
+    c.extend([r.x0[0], r.x0[1]].map(num));
+    // A run that was not simulated has no metrics (empty cells); a simulated run's
+    // non-finite metric is a token.
+    let simulated = r.stop != StopCode::InfeasibleInitial;
+    let met = |v: f64| if simulated { token(v) } else { String::new() };
+    let o = |v: Option<f64>| v.map(met).unwrap_or_default();
+    c.extend([r.j_u, r.j_peak, r.j_viol, r.iae, r.ise, r.peak_u].map(met));
+    c.push(o(r.reaching_time));
+    c.extend([r.chattering, r.saturated_fraction].map(met));
     c.push(int(r.violations));
-    c.push(opt(r.first_violation));
+    c.push(o(r.first_violation));
     c.push(int(r.exited.map(u64::from)));
-    c.push(opt(r.left_envelope_at));
-    c.push(num(r.time_outside));
+    c.push(o(r.left_envelope_at));
+    c.push(met(r.time_outside));
     let st = &r.step;
     for v in [
         st.overshoot,
@@ -142,7 +155,7 @@ pub(super) fn cells(m: &Manifest, r: &Record) -> Vec<String> {
         st.settling_time_rho_inf,
         st.steady_state_error,
     ] {
-        c.push(opt(v));
+        c.push(o(v));
     }
     c.push(r.stop.name().to_string());
     c.push(opt(r.stop_t));
@@ -158,12 +171,83 @@ fn csv_writer<W: std::io::Write>(w: W) -> csv::Writer<W> {
         .from_writer(w)
 }
 
+/// A writer that hashes (SHA-256) every byte it passes on.
+pub(super) struct HashWriter<W> {
+    w: W,
+    h: sha2::Sha256,
+}
+
+impl<W: std::io::Write> std::io::Write for HashWriter<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.w.write(buf)?;
+        sha2::Digest::update(&mut self.h, buf.get(..n).unwrap_or_default());
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.w.flush()
+    }
+}
+
+/// The SHA-256 of `runs.csv` as the sweep writes it (header, then one row per record in
+/// index order, each ended by `\n`), hex: the rows hash of `shard.json`. A file that
+/// differs only in row order, line ends or a final newline has the same rows hash.
+pub(super) fn rows_hash<'r>(m: &Manifest, recs: impl Iterator<Item = &'r Record>) -> String {
+    let mut w = csv_writer(HashWriter {
+        w: std::io::sink(),
+        h: sha2::Sha256::default(),
+    });
+    let mut ok = w.write_record(header(m)).is_ok();
+    for r in recs {
+        ok &= w.write_record(cells(m, r)).is_ok();
+    }
+    match w.into_inner() {
+        Ok(hw) if ok => hex(&sha2::Digest::finalize(hw.h)),
+        _ => String::new(),
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// `shard.json`: what `merge` needs beside `sweep.json` to check a shard folder.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct ShardFile {
+    /// [`SHARD_FORMAT`].
+    pub format: String,
+    /// The sweep's fingerprint (as in `sweep.json`).
+    pub fingerprint: String,
+    /// `[K, N]`.
+    pub shard: [u64; 2],
+    /// Rows of `runs.csv`.
+    pub rows: u64,
+    /// SHA-256 of `runs.csv` as written (see the module docs of `merge`), hex.
+    pub rows_sha256: String,
+    /// The base scenario's source name and text, when the base is a file (a built-in
+    /// base is compiled in).
+    pub base: Option<BaseText>,
+}
+
+/// A base scenario file's name and text.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct BaseText {
+    /// Its path as the sweep named it.
+    pub source: String,
+    /// Its text.
+    pub text: String,
+}
+
+/// Format tag of `shard.json`.
+pub const SHARD_FORMAT: &str = "ppsmc-shard-1";
+
 /// `runs.csv` streamed row by row into a temporary file of the output folder (created
-/// exclusively, with a random name), renamed to `runs.csv` by [`RowWriter::finish`].
+/// exclusively, with a random name), renamed to `runs.csv` by [`RowWriter::finish`],
+/// which also writes `shard.json` with the rows' hash.
 pub(super) struct RowWriter<'a> {
     m: &'a Manifest,
     path: PathBuf,
-    w: csv::Writer<tempfile::NamedTempFile>,
+    w: csv::Writer<HashWriter<tempfile::NamedTempFile>>,
+    rows: u64,
 }
 
 impl<'a> RowWriter<'a> {
@@ -177,7 +261,11 @@ impl<'a> RowWriter<'a> {
         let mut w = Self {
             m,
             path: out.join("runs.csv"),
-            w: csv_writer(tmp),
+            w: csv_writer(HashWriter {
+                w: tmp,
+                h: sha2::Sha256::default(),
+            }),
+            rows: 0,
         };
         let h = header(m);
         w.record(&h)?;
@@ -194,18 +282,32 @@ impl<'a> RowWriter<'a> {
     /// Appends the row of `r`.
     pub(super) fn write(&mut self, r: &Record) -> Result<()> {
         let c = cells(self.m, r);
+        self.rows += 1;
         self.record(&c)
     }
 
-    /// Flushes and renames the file to `runs.csv`.
+    /// Flushes and renames the file to `runs.csv`; writes `shard.json`.
     pub(super) fn finish(self) -> Result<()> {
         let path = self.path;
-        let tmp = self
+        let hw = self
             .w
             .into_inner()
             .map_err(|e| Error::io(&path, std::io::Error::other(e.error().to_string())))?;
-        tmp.persist(&path).map_err(|e| Error::io(&path, e.error))?;
-        Ok(())
+        hw.w.persist(&path).map_err(|e| Error::io(&path, e.error))?;
+        let m = self.m;
+        let shard = ShardFile {
+            format: SHARD_FORMAT.into(),
+            fingerprint: m.fingerprint.clone(),
+            shard: m.shard,
+            rows: self.rows,
+            rows_sha256: hex(&sha2::Digest::finalize(hw.h)),
+            base: m.base_text.as_ref().map(|(text, source)| BaseText {
+                source: source.clone(),
+                text: text.clone(),
+            }),
+        };
+        let dir = path.parent().unwrap_or(Path::new("."));
+        crate::output::write_json(&dir.join("shard.json"), &shard)
     }
 }
 
@@ -230,7 +332,7 @@ pub(super) fn line_at(text: &str, byte: u64) -> u64 {
 }
 
 /// A finite number of a `runs.csv` cell; `None` when empty. `nan`, `inf` and the like
-/// are refused: `runs.csv` writes an absent value as an empty cell.
+/// are refused (a parameter or a draw is always finite; metrics take [`metric_cell`]).
 fn finite_cell(s: &str, what: &str) -> Result<Option<f64>, String> {
     if s.is_empty() {
         return Ok(None);
@@ -271,10 +373,27 @@ impl<'r> Cells<'r> {
     }
     /// A finite number, NaN when empty.
     fn flt(&mut self, what: &str) -> Result<f64, String> {
+        finite_cell(self.next(what)?, what).map(|v| v.unwrap_or(f64::NAN))
+    }
+    /// A metric: a number or `inf`, `-inf`, `nan`; NaN when empty.
+    fn met(&mut self, what: &str) -> Result<f64, String> {
         self.opt(what).map(|v| v.unwrap_or(f64::NAN))
     }
+    /// An optional metric: a number or a token; `None` when empty.
     fn opt(&mut self, what: &str) -> Result<Option<f64>, String> {
-        finite_cell(self.next(what)?, what)
+        metric_cell(self.next(what)?, what)
+    }
+}
+
+/// A metric cell: a number in Rust's form, or exactly `inf`, `-inf` or `nan` (what
+/// [`token`] writes); `None` when empty.
+fn metric_cell(s: &str, what: &str) -> Result<Option<f64>, String> {
+    match s {
+        "" => Ok(None),
+        "inf" => Ok(Some(f64::INFINITY)),
+        "-inf" => Ok(Some(f64::NEG_INFINITY)),
+        "nan" => Ok(Some(f64::NAN)),
+        _ => finite_cell(s, what),
     }
 }
 
@@ -325,15 +444,15 @@ pub(super) fn parse_row(m: &Manifest, row: &csv::StringRecord) -> Result<Record,
     // The run's parameters, then its cells in order.
     let mut rec = Record::infeasible(index, grid, mc, seed, dist, x0);
     rec.params = params;
-    rec.j_u = c.flt("J_u")?;
-    rec.j_peak = c.flt("J_peak")?;
-    rec.j_viol = c.flt("J_viol")?;
-    rec.iae = c.flt("IAE")?;
-    rec.ise = c.flt("ISE")?;
-    rec.peak_u = c.flt("peak_u")?;
+    rec.j_u = c.met("J_u")?;
+    rec.j_peak = c.met("J_peak")?;
+    rec.j_viol = c.met("J_viol")?;
+    rec.iae = c.met("IAE")?;
+    rec.ise = c.met("ISE")?;
+    rec.peak_u = c.met("peak_u")?;
     rec.reaching_time = c.opt("reaching_time")?;
-    rec.chattering = c.flt("chattering")?;
-    rec.saturated_fraction = c.flt("saturated_fraction")?;
+    rec.chattering = c.met("chattering")?;
+    rec.saturated_fraction = c.met("saturated_fraction")?;
     rec.violations = c.opt_int("violation_intervals")?;
     rec.first_violation = c.opt("first_violation_t")?;
     rec.exited = match c.opt_int("exited")? {
@@ -343,7 +462,7 @@ pub(super) fn parse_row(m: &Manifest, row: &csv::StringRecord) -> Result<Record,
         Some(v) => return Err(format!("column exited: `{v}` is not 0 or 1")),
     };
     rec.left_envelope_at = c.opt("left_envelope_at")?;
-    rec.time_outside = c.flt("time_outside")?;
+    rec.time_outside = c.met("time_outside")?;
     rec.step.overshoot = c.opt("overshoot")?;
     rec.step.peak_time = c.opt("peak_time")?;
     rec.step.settling_time_rho_inf = c.opt("settling_time_rho_inf")?;
@@ -385,6 +504,7 @@ mod tests {
             fingerprint: String::new(),
             shard: [0, 1],
             runs_in_shard: 2,
+            base_text: None,
         }
     }
 
@@ -424,7 +544,7 @@ mod tests {
         );
         let back = parse_line(&m, &line).map(|r| (r.stop, r.x0, r.violations));
         assert_eq!(back, Ok((StopCode::InfeasibleInitial, [5.0, 0.0], None)));
-        let nan = line.replacen(",,,,,,,,,,,,", ",nan,,,,,,,,,,,", 1);
+        let nan = line.replacen(",,,,,,,,,,,,", ",NaN,,,,,,,,,,,", 1);
         let e = parse_line(&m, &nan).err().unwrap_or_default();
         assert!(
             e.contains("column J_u") && e.contains("not a finite"),
