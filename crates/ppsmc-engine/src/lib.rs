@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod api;
+pub mod budget;
 pub mod deploy_theory;
 pub mod error;
 pub mod falsify;

@@ -110,6 +110,9 @@ pub enum Command {
         /// Output folder [default: results/<scenario name>].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Resource limits.
+        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Run a parameter grid and/or Monte Carlo sweep of one controller (runs.csv,
     /// summary.json, sweep.json, summary.png/.svg).
@@ -130,6 +133,9 @@ pub enum Command {
         /// Never show the progress bar (it is shown only when stderr is a terminal).
         #[arg(long)]
         quiet: bool,
+        /// Resource limits.
+        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// List the built-in scenarios and the shipped scenario and sweep files.
     List,
@@ -154,6 +160,29 @@ pub enum Command {
         #[arg(long, value_name = "N", default_value_t = ppsmc_engine::sweep::DEFAULT_VERIFY)]
         verify: u64,
     },
+}
+
+/// `--max-memory` and `--max-disk`: a command whose estimated peak memory or disk use
+/// is above them is refused before it runs (exit code 2; see ppsmc_engine::budget).
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct LimitArgs {
+    /// Refuse to start when the estimated peak memory is above SIZE (e.g. 16GiB).
+    #[arg(long, value_name = "SIZE", default_value = "4GiB",
+          value_parser = ppsmc_engine::budget::parse_size)]
+    pub max_memory: u64,
+    /// Refuse to start when the estimated disk space written is above SIZE.
+    #[arg(long, value_name = "SIZE", default_value = "10GiB",
+          value_parser = ppsmc_engine::budget::parse_size)]
+    pub max_disk: u64,
+}
+
+impl LimitArgs {
+    fn limits(self) -> ppsmc_engine::budget::Limits {
+        ppsmc_engine::budget::Limits {
+            memory: self.max_memory,
+            disk: self.max_disk,
+        }
+    }
 }
 
 /// An error with the exit code it maps to: 2 for invalid input, 1 otherwise.
@@ -225,7 +254,13 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             reproduce::run(&out)?;
             Ok(0)
         }
-        Command::Run { scenario, out } => {
+        Command::Run {
+            scenario,
+            out,
+            limits,
+        } => {
+            let scn = ppsmc_engine::run::load(&scenario)?;
+            ppsmc_engine::budget::estimate_run(&scn).check(&limits.limits(), &scenario)?;
             crate::run_cmd::run(&scenario, out.as_deref())?;
             Ok(0)
         }
@@ -235,6 +270,7 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             shard,
             threads,
             quiet,
+            limits,
         } => {
             let opts = crate::sweep_cmd::SweepOptions {
                 out,
@@ -242,7 +278,11 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
                 threads: threads.map(usize::from),
                 quiet,
             };
-            let r = crate::sweep_cmd::run(&file, &opts)?;
+            let sweep = ppsmc_engine::sweep::Sweep::load(&file)?;
+            let workers = opts.threads.unwrap_or_else(rayon::current_num_threads);
+            let est = sweep.estimate(shard.unwrap_or(ppsmc_engine::sweep::Shard::ALL), workers);
+            est.check(&limits.limits(), &file.display().to_string())?;
+            let r = crate::sweep_cmd::run_sweep(&sweep, &opts)?;
             let timing = Some((r.runs, r.seconds, r.threads));
             crate::sweep_cmd::print_report(&r.summary, &r.out, timing);
             Ok(0)

@@ -527,3 +527,79 @@ fn check_e1(ctx: &Ctx<'_>, e1: E1Draw, rho0: f64, at: &At) -> Result<(), Scenari
     }
     Ok(())
 }
+
+impl Sweep {
+    /// The peak memory and disk space of running shard `shard` of this sweep with
+    /// `threads` workers, before anything runs (see [`crate::budget`]).
+    pub fn estimate(&self, shard: super::Shard, threads: usize) -> crate::budget::Estimate {
+        use crate::budget::{POINT_MEMORY, TRACE_ROW_DISK, TRACE_ROW_MEMORY, csv_row_bytes};
+        let m = &self.manifest;
+        let mut e = crate::budget::Estimate::default();
+        let runs = shard.runs_of(m.runs_total) as f64;
+        let steps = self
+            .points
+            .iter()
+            .map(|p| p.scn.sim.steps())
+            .max()
+            .unwrap_or(0) as u64;
+        let points = m.grid_points as f64;
+        e.memory(
+            format!("{points} validated grid points"),
+            points * POINT_MEMORY as f64,
+        );
+        let mc = m.monte_carlo.as_ref();
+        if mc.and_then(|mc| mc.disturbance).is_none() {
+            let knots: f64 = self
+                .points
+                .iter()
+                .map(|p| crate::budget::random_knot_bytes(&p.scn.disturbance, steps).0)
+                .sum();
+            e.memory("the random disturbances' knots of the grid points", knots);
+        }
+        if let Some(McDisturbance::Random { tau, .. }) = mc.and_then(|mc| mc.disturbance) {
+            let lo = tau.map_or(DEFAULT_TAU, |t| t.range()[0]);
+            let t_end = self
+                .points
+                .iter()
+                .map(|p| p.scn.sim.t_end)
+                .fold(0.0, f64::max);
+            let sig = Signal::Random(RandomSignal::new(0.0, lo, t_end, 0));
+            let one = crate::budget::random_knot_bytes(&sig, steps).0;
+            e.memory(
+                format!("a drawn random disturbance per thread ({threads} threads)"),
+                one * threads as f64,
+            );
+        }
+        let rec = (std::mem::size_of::<super::Record>() + 8 * self.params_len()) as f64;
+        e.memory(format!("{runs} run records held"), runs * rec);
+        let cols = super::runs_csv::header(m).len();
+        e.disk(
+            format!("{runs} rows of runs.csv"),
+            runs * csv_row_bytes(cols),
+        );
+        let groups = 1.0 + m.axes.iter().map(|a| a.values.len() as f64).sum::<f64>();
+        let per_group = (runs / groups.max(1.0))
+            .min(super::EXACT_CAP as f64)
+            .max(1.0);
+        e.memory("the summary's groups", groups * 13.0 * 8.0 * per_group);
+        let traced = m.traces.iter().filter(|&&i| i % shard.n == shard.k).count() as f64;
+        let rows = steps as f64 + 1.0;
+        if traced > 0.0 {
+            e.memory("one trace", rows * TRACE_ROW_MEMORY as f64);
+            e.disk(
+                format!("{traced} traces of {rows} rows"),
+                traced * rows * TRACE_ROW_DISK as f64,
+            );
+        }
+        e
+    }
+
+    /// The number of plant parameters drawn per run.
+    fn params_len(&self) -> usize {
+        self.manifest
+            .monte_carlo
+            .as_ref()
+            .and_then(|mc| mc.plant.as_ref())
+            .map_or(0, |pl| pl.params.len())
+    }
+}

@@ -144,8 +144,9 @@ pub use merge::{DEFAULT_VERIFY, MergeReport, merge, merge_verified};
 pub use record::{Record, StopCode};
 pub use run::{NoProgress, Progress, Shard, SweepOptions, SweepReport, run_sweep};
 pub use summary::{
-    Agg, AxisValue, Figure, FigureKind, GridPoint, Group, HeatmapFigure, HistogramFigure,
-    LineFigure, Summary, Worst, annotate, figures, histogram, key_words,
+    Agg, AxisValue, EXACT_CAP, Figure, FigureKind, GridPoint, Group, HeatmapFigure,
+    HistogramFigure, LISTED, LineFigure, MAX_BUCKETS, NonFinite, SKETCH_ALPHA, Summary, SummaryAcc,
+    Worst, annotate, figures, histogram, key_words,
 };
 
 /// Format tag of `sweep.json`.

@@ -8,43 +8,57 @@ use crate::montecarlo::DisturbanceDraw;
 use indexmap::IndexMap;
 use serde::Serialize;
 
-/// min / median / mean / max of a metric over a group of runs (`null` when empty).
+mod acc;
+
+use acc::MetricAcc;
+pub use acc::{EXACT_CAP, MAX_BUCKETS, SKETCH_ALPHA};
+
+/// Counts of non-finite values of a metric (left out of min / median / mean / max).
+#[derive(Debug, Clone, Copy, Serialize, Default, PartialEq, Eq)]
+pub struct NonFinite {
+    /// `inf` values.
+    pub inf: u64,
+    /// `-inf` values.
+    #[serde(rename = "-inf")]
+    pub neg_inf: u64,
+    /// `nan` values.
+    pub nan: u64,
+}
+
+impl NonFinite {
+    /// No non-finite value.
+    pub fn is_none(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+/// min / median / mean / max of a metric over a group of runs (`null` when empty), over
+/// its finite values; the non-finite ones are counted in `non_finite` (written only
+/// when there are some).
 #[derive(Debug, Clone, Copy, Serialize, Default, PartialEq)]
 pub struct Agg {
     /// Smallest.
     pub min: Option<f64>,
-    /// Median (mean of the two middle values for an even count).
+    /// Median (mean of the two middle values for an even count; from the sketch of
+    /// [`SummaryAcc`] for a group of more than [`EXACT_CAP`] values).
     pub median: Option<f64>,
     /// Mean.
     pub mean: Option<f64>,
     /// Largest.
     pub max: Option<f64>,
+    /// Non-finite values, not in the aggregates above.
+    #[serde(skip_serializing_if = "NonFinite::is_none")]
+    pub non_finite: NonFinite,
 }
 
 impl Agg {
-    /// The aggregates of the finite values of `v`.
-    pub fn of(mut v: Vec<f64>) -> Self {
-        v.retain(|x| x.is_finite());
-        if v.is_empty() {
-            return Self::default();
+    /// The exact aggregates of the finite values of `v` (non-finite ones counted).
+    pub fn of(v: Vec<f64>) -> Self {
+        let mut a = MetricAcc::exact();
+        for x in v {
+            a.push(x);
         }
-        let mean = v.iter().sum::<f64>() / v.len() as f64;
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        let median = if n % 2 == 1 {
-            v.get(n / 2).copied()
-        } else {
-            match (v.get(n / 2 - 1), v.get(n / 2)) {
-                (Some(a), Some(b)) => Some(0.5 * (a + b)),
-                _ => None,
-            }
-        };
-        Self {
-            min: v.first().copied(),
-            median,
-            mean: Some(mean),
-            max: v.last().copied(),
-        }
+        a.finish()
     }
     /// Statistic `s` (NaN when empty).
     pub fn stat(&self, s: Stat) -> f64 {
@@ -57,6 +71,9 @@ impl Agg {
         .unwrap_or(f64::NAN)
     }
 }
+
+/// At most this many indices of runs that did not complete are listed per group.
+pub const LISTED: usize = 20;
 
 /// Aggregates of a group of runs.
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -71,11 +88,16 @@ pub struct Group {
     pub exited: u64,
     /// Count per stop reason.
     pub stops: IndexMap<String, u64>,
+    /// The first [`LISTED`] runs (indices) that did not reach the horizon, whose
+    /// metrics are not in `metrics` (written only when there are some).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub not_completed: Vec<u64>,
     /// Per metric (J_u, J_peak, J_viol, IAE, ISE, peak_u, reaching_time, then
     /// time_outside, left_envelope_at over the runs that left, and the online
     /// step-response metrics overshoot, peak_time, settling_time_rho_inf,
-    /// steady_state_error over the runs that have them). Metrics of a run that stopped
-    /// early cover 0..t_stop.
+    /// steady_state_error over the runs that have them), over the **completed** runs
+    /// only (stop = horizon): a run that stopped early, or at its first step, does not
+    /// enter them.
     pub metrics: IndexMap<String, Agg>,
 }
 
@@ -92,38 +114,89 @@ const OPTIONAL: [(&str, Value); 6] = [
     ("steady_state_error", |r| r.step.steady_state_error),
 ];
 
-fn group<'a>(rs: impl Iterator<Item = &'a Record> + Clone) -> Group {
-    let mut stops: IndexMap<String, u64> = IndexMap::new();
-    let (mut runs, mut completed, mut held, mut exited) = (0, 0, 0, 0);
-    for r in rs.clone() {
-        runs += 1;
-        completed += u64::from(r.stop == StopCode::Horizon);
-        held += u64::from(r.held());
-        exited += u64::from(r.exited == Some(true));
-        *stops.entry(r.stop.name().to_string()).or_default() += 1;
+/// The names of the aggregated metrics, in order.
+fn metric_names() -> impl Iterator<Item = &'static str> {
+    METRICS
+        .iter()
+        .map(|m| m.name())
+        .chain(["reaching_time"])
+        .chain(OPTIONAL.iter().map(|(n, _)| *n))
+}
+
+/// The streaming aggregate of a [`Group`].
+#[derive(Debug, Clone, Default)]
+struct GroupAcc {
+    runs: u64,
+    completed: u64,
+    held: u64,
+    exited: u64,
+    stops: [u64; StopCode::ALL.len()],
+    not_completed: Vec<u64>,
+    metrics: Vec<MetricAcc>,
+}
+
+impl GroupAcc {
+    fn push(&mut self, r: &Record) {
+        self.runs += 1;
+        self.held += u64::from(r.held());
+        self.exited += u64::from(r.exited == Some(true));
+        if let Some(i) = StopCode::ALL.iter().position(|c| *c == r.stop)
+            && let Some(c) = self.stops.get_mut(i)
+        {
+            *c += 1;
+        }
+        if r.stop != StopCode::Horizon {
+            if self.not_completed.len() < LISTED {
+                self.not_completed.push(r.index);
+            }
+            return;
+        }
+        self.completed += 1;
+        if self.metrics.is_empty() {
+            self.metrics = metric_names().map(|_| MetricAcc::default()).collect();
+        }
+        let values = METRICS
+            .iter()
+            .map(|&mn| Some(r.metric(mn)))
+            .chain([r.reaching_time])
+            .chain(OPTIONAL.iter().map(|(_, f)| f(r)));
+        for (a, v) in self.metrics.iter_mut().zip(values) {
+            if let Some(v) = v {
+                a.push(v);
+            }
+        }
     }
-    stops.sort_keys();
-    let mut metrics = IndexMap::new();
-    for mn in METRICS {
-        metrics.insert(
-            mn.name().to_string(),
-            Agg::of(rs.clone().map(|r| r.metric(mn)).collect()),
-        );
+
+    fn sketched(&self) -> bool {
+        self.metrics.iter().any(MetricAcc::sketched)
     }
-    metrics.insert(
-        "reaching_time".into(),
-        Agg::of(rs.clone().filter_map(|r| r.reaching_time).collect()),
-    );
-    for (name, f) in OPTIONAL {
-        metrics.insert(name.into(), Agg::of(rs.clone().filter_map(f).collect()));
-    }
-    Group {
-        runs,
-        completed,
-        envelope_held: held,
-        exited,
-        stops,
-        metrics,
+
+    fn finish(self) -> Group {
+        let mut stops: IndexMap<String, u64> = StopCode::ALL
+            .iter()
+            .zip(self.stops)
+            .filter(|(_, n)| *n > 0)
+            .map(|(c, n)| (c.name().to_string(), n))
+            .collect();
+        stops.sort_keys();
+        let mut accs = self.metrics.into_iter();
+        let metrics = metric_names()
+            .map(|n| {
+                (
+                    n.to_string(),
+                    accs.next().map(MetricAcc::finish).unwrap_or_default(),
+                )
+            })
+            .collect();
+        Group {
+            runs: self.runs,
+            completed: self.completed,
+            envelope_held: self.held,
+            exited: self.exited,
+            stops,
+            not_completed: self.not_completed,
+            metrics,
+        }
     }
 }
 
@@ -152,7 +225,9 @@ pub struct GridPoint {
 /// The worst run for one metric.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Worst {
-    /// The metric's value.
+    /// The metric's value (`"inf"` in `summary.json` when infinite: a run with
+    /// J_u = +inf is the worst case of J_u).
+    #[serde(serialize_with = "number_or_token")]
     pub value: f64,
     /// Run index.
     pub index: u64,
@@ -191,6 +266,19 @@ pub struct Summary {
     pub grid: Vec<GridPoint>,
     /// Metric -> its worst run.
     pub worst_case: IndexMap<String, Worst>,
+    /// How the medians were computed, when not all exactly: a group of more than
+    /// [`EXACT_CAP`] values has its median from a sketch (absent: every median exact).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub median_method: Option<String>,
+}
+
+/// A number, or `"inf"`, `"-inf"`, `"nan"` (JSON has no non-finite numbers).
+fn number_or_token<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if v.is_finite() {
+        s.serialize_f64(*v)
+    } else {
+        s.serialize_str(&super::runs_csv::token(*v))
+    }
 }
 
 /// The disturbance of a worst case as `summary.json` writes it.
@@ -215,91 +303,164 @@ fn params(m: &Manifest, g: u64) -> IndexMap<String, f64> {
         .collect()
 }
 
-/// The summary of records `recs` (sorted by index) of sweep `m`.
+/// The summary of records `recs` (sorted by index) of sweep `m`: [`SummaryAcc`] fed
+/// every record.
 pub(super) fn summarize(m: &Manifest, recs: &[Record]) -> Summary {
-    let mut axes = IndexMap::new();
-    // Grid point -> per-axis indices, computed once per grid point.
-    let idx: Vec<Vec<usize>> = (0..m.grid_points)
-        .map(|g| grid_indices(&m.axes, g))
-        .collect();
-    for (ai, a) in m.axes.iter().enumerate() {
-        let mut buckets: Vec<Vec<&Record>> = vec![Vec::new(); a.values.len()];
-        for r in recs {
-            if let Some(b) = idx
-                .get(r.grid as usize)
-                .and_then(|v| v.get(ai))
-                .and_then(|&vi| buckets.get_mut(vi))
-            {
-                b.push(r);
+    let mut acc = SummaryAcc::new(m);
+    for r in recs {
+        acc.push(r);
+    }
+    acc.finish()
+}
+
+/// `summary.json` computed in one pass over the records, in index order, with memory
+/// independent of the number of runs (per group and metric: at most [`EXACT_CAP`]
+/// values, then a sketch of at most 2 x [`MAX_BUCKETS`] buckets; the groups are the
+/// axis values, every grid point's summary, and the whole sweep).
+///
+/// Every statistic is exact (the same as [`Agg::of`] over all values) but the median of
+/// a group of more than [`EXACT_CAP`] values, which comes from a DDSketch-style
+/// logarithmic histogram within a relative error of [`SKETCH_ALPHA`] (`median_method`
+/// says so in `summary.json`).
+///
+/// Metric statistics cover the completed runs only (stop = horizon); the others are
+/// counted in `stops` and listed in `not_completed`. The worst case of a metric is
+/// over every simulated run, whatever its stop (the stop is in the entry): its
+/// largest value, `+inf` above every number, NaN never, the lowest index on ties.
+pub struct SummaryAcc<'m> {
+    m: &'m Manifest,
+    overall: GroupAcc,
+    axes: Vec<Vec<GroupAcc>>,
+    grid: Vec<GridPoint>,
+    open: Option<(u64, GroupAcc)>,
+    idx: (u64, Vec<usize>),
+    worst: Vec<Option<(f64, Record)>>,
+    runs: u64,
+    grid_sketched: bool,
+}
+
+impl<'m> SummaryAcc<'m> {
+    /// An empty summary of sweep `m`.
+    pub fn new(m: &'m Manifest) -> Self {
+        Self {
+            m,
+            overall: GroupAcc::default(),
+            axes: m
+                .axes
+                .iter()
+                .map(|a| vec![GroupAcc::default(); a.values.len()])
+                .collect(),
+            grid: Vec::new(),
+            open: None,
+            idx: (0, grid_indices(&m.axes, 0)),
+            worst: vec![None; METRICS.len()],
+            runs: 0,
+            grid_sketched: false,
+        }
+    }
+
+    /// Adds the next run (records must come in increasing index order).
+    pub fn push(&mut self, r: &Record) {
+        self.runs += 1;
+        self.overall.push(r);
+        if self.idx.0 != r.grid {
+            self.idx = (r.grid, grid_indices(&self.m.axes, r.grid));
+        }
+        for (vals, &vi) in self.axes.iter_mut().zip(&self.idx.1) {
+            if let Some(g) = vals.get_mut(vi) {
+                g.push(r);
             }
         }
-        let vals = a
-            .values
+        if !self.m.axes.is_empty() {
+            if self.open.as_ref().is_some_and(|(g, _)| *g != r.grid) {
+                self.close_grid_point();
+            }
+            self.open
+                .get_or_insert_with(|| (r.grid, GroupAcc::default()))
+                .1
+                .push(r);
+        }
+        if r.stop == StopCode::InfeasibleInitial {
+            return;
+        }
+        for (w, &mn) in self.worst.iter_mut().zip(&METRICS) {
+            let v = r.metric(mn);
+            if !v.is_nan() && w.as_ref().is_none_or(|(best, _)| v > *best) {
+                *w = Some((v, r.clone()));
+            }
+        }
+    }
+
+    fn close_grid_point(&mut self) {
+        if let Some((g, acc)) = self.open.take() {
+            self.grid_sketched |= acc.sketched();
+            self.grid.push(GridPoint {
+                grid_point: g,
+                params: params(self.m, g),
+                group: acc.finish(),
+            });
+        }
+    }
+
+    /// The summary of the runs pushed.
+    pub fn finish(mut self) -> Summary {
+        self.close_grid_point();
+        let m = self.m;
+        let sketched = self.overall.sketched()
+            || self.axes.iter().flatten().any(GroupAcc::sketched)
+            || self.grid_sketched;
+        let axes = m
+            .axes
             .iter()
-            .zip(&buckets)
-            .map(|(&value, b)| AxisValue {
-                value,
-                group: group(b.iter().copied()),
+            .zip(self.axes)
+            .map(|(a, accs)| {
+                let vals = a
+                    .values
+                    .iter()
+                    .zip(accs)
+                    .map(|(&value, g)| AxisValue {
+                        value,
+                        group: g.finish(),
+                    })
+                    .collect();
+                (a.key.clone(), vals)
             })
             .collect();
-        axes.insert(a.key.clone(), vals);
-    }
-    let mut grid = Vec::new();
-    if !m.axes.is_empty() {
-        // Records are sorted by index, so each grid point's runs are contiguous.
-        let mut start = 0;
-        while start < recs.len() {
-            let g = recs.get(start).map(|r| r.grid).unwrap_or(0);
-            let len = recs
-                .get(start..)
-                .unwrap_or(&[])
-                .iter()
-                .take_while(|r| r.grid == g)
-                .count();
-            let slice = recs.get(start..start + len).unwrap_or(&[]);
-            grid.push(GridPoint {
-                grid_point: g,
-                params: params(m, g),
-                group: group(slice.iter()),
-            });
-            start += len.max(1);
+        let mut worst_case = IndexMap::new();
+        for (mn, w) in METRICS.iter().zip(self.worst) {
+            if let Some((value, r)) = w {
+                worst_case.insert(
+                    mn.name().to_string(),
+                    Worst {
+                        value,
+                        index: r.index,
+                        grid_point: r.grid,
+                        params: params(m, r.grid),
+                        seed: r.seed,
+                        x0: r.x0,
+                        disturbance: r.dist.map(dist_json),
+                        stop: r.stop.name().to_string(),
+                    },
+                );
+            }
         }
-    }
-    let mut worst_case = IndexMap::new();
-    for mn in METRICS {
-        let w =
-            recs.iter()
-                .filter(|r| r.metric(mn).is_finite())
-                .fold(None::<&Record>, |best, r| match best {
-                    Some(b) if b.metric(mn) >= r.metric(mn) => Some(b),
-                    _ => Some(r),
-                });
-        if let Some(r) = w {
-            worst_case.insert(
-                mn.name().to_string(),
-                Worst {
-                    value: r.metric(mn),
-                    index: r.index,
-                    grid_point: r.grid,
-                    params: params(m, r.grid),
-                    seed: r.seed,
-                    x0: r.x0,
-                    disturbance: r.dist.map(dist_json),
-                    stop: r.stop.name().to_string(),
-                },
-            );
+        Summary {
+            sweep: m.name.clone(),
+            scenario: m.scenario.clone(),
+            controller: m.controller.clone(),
+            runs_total: self.runs,
+            d_max: m.d_max,
+            overall: self.overall.finish(),
+            axes,
+            grid: self.grid,
+            worst_case,
+            median_method: sketched.then(|| {
+                format!(
+                    "exact for groups of at most {EXACT_CAP} values; above, a DDSketch \
+                     logarithmic histogram with relative error <= {SKETCH_ALPHA}"
+                )
+            }),
         }
-    }
-    Summary {
-        sweep: m.name.clone(),
-        scenario: m.scenario.clone(),
-        controller: m.controller.clone(),
-        runs_total: recs.len() as u64,
-        d_max: m.d_max,
-        overall: group(recs.iter()),
-        axes,
-        grid,
-        worst_case,
     }
 }
 
