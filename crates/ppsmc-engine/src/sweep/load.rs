@@ -594,6 +594,15 @@ impl Sweep {
         e
     }
 
+    /// The most steps of a run (the longest t_end / dt of the grid points).
+    pub fn steps(&self) -> usize {
+        self.points
+            .iter()
+            .map(|p| p.scn.sim.steps())
+            .max()
+            .unwrap_or(0)
+    }
+
     /// The number of plant parameters drawn per run.
     fn params_len(&self) -> usize {
         self.manifest
