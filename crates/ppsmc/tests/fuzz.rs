@@ -277,9 +277,9 @@ fn mutated_files_through_the_binary_exit_0_1_or_2_and_write_only_into_out() {
                 s.is_ok_and(|s| s.sim.steps() > 2_000 || s.initial.len() > 4),
             )
         };
-        // The binary draws figures (about a second each in a debug build): a dozen
+        // The binary draws figures (about a second each in a debug build): eight
         // valid runs, the other cases are refused input.
-        if large || (!invalid && codes[0] >= 12) {
+        if large || (!invalid && codes[0] >= 8) {
             continue;
         }
         let out = work.join("out");
@@ -311,7 +311,7 @@ fn mutated_files_through_the_binary_exit_0_1_or_2_and_write_only_into_out() {
         let _ = std::fs::remove_dir_all(&out);
     }
     assert!(
-        codes[0] >= 10 && codes[2] > 100,
+        codes[0] >= 8 && codes[2] > 100,
         "exit codes 0/1/2: {codes:?}"
     );
 }

@@ -244,4 +244,67 @@ mod tests {
             assert!((g - w).abs() <= SKETCH_ALPHA * w.abs(), "{got:?}");
         }
     }
+
+    /// A one-run-per-point record with J_u = `ju`, J_peak = `jp`, stopping with `stop`.
+    fn rec(index: u64, ju: f64, jp: f64, stop: crate::sweep::StopCode) -> crate::sweep::Record {
+        let mut r = crate::sweep::Record::infeasible(index, 0, index, None, None, [1.0, 0.0]);
+        (r.j_u, r.j_peak, r.j_viol, r.iae, r.ise, r.peak_u) = (ju, jp, 0.0, 1.0, 1.0, 1.0);
+        (r.chattering, r.saturated_fraction, r.time_outside) = (0.0, 0.0, 0.0);
+        (r.violations, r.exited, r.stop) = (Some(0), Some(false), stop);
+        r
+    }
+
+    #[test]
+    fn statistics_cover_completed_runs_and_the_worst_case_every_simulated_run() {
+        use crate::sweep::StopCode::{EnvelopeLeft, Horizon, InfeasibleInitial, NonFinite};
+        let m = crate::sweep::Sweep::from_text(
+            "base = \"paper-second-order\"\ncontroller = \"ppf\"\n[monte_carlo]\nruns = 6\n",
+            "t.toml",
+            None,
+            "t",
+        )
+        .map(|s| s.manifest)
+        .ok();
+        let Some(m) = m else {
+            panic!("sweep");
+        };
+        let recs = [
+            rec(0, 2.0, 0.5, Horizon),
+            rec(1, f64::INFINITY, 0.7, Horizon),
+            rec(2, 0.0, 0.0, NonFinite), // stopped at its first step: zeros
+            rec(3, 9.0, 1.5, EnvelopeLeft),
+            rec(4, 4.0, 0.6, Horizon),
+            rec(5, f64::NAN, f64::NAN, InfeasibleInitial),
+        ];
+        let mut acc = super::super::SummaryAcc::new(&m);
+        for r in &recs {
+            acc.push(r);
+        }
+        let s = acc.finish();
+        let o = &s.overall;
+        assert_eq!((o.runs, o.completed), (6, 3));
+        assert_eq!(o.not_completed, vec![2, 3, 5]);
+        let ju = o.metrics.get("J_u").copied().unwrap_or_default();
+        // Runs 0 and 4 (finite), run 1 counted as inf; the zeros of run 2 are not in.
+        assert_eq!(
+            (ju.min, ju.median, ju.max, ju.mean),
+            (Some(2.0), Some(3.0), Some(4.0), Some(3.0))
+        );
+        assert_eq!(ju.non_finite.inf, 1);
+        let jp = o.metrics.get("J_peak").copied().unwrap_or_default();
+        assert_eq!((jp.min, jp.max), (Some(0.5), Some(0.7)));
+        // The worst cases: J_u = +inf (run 1), J_peak 1.5 of the run that left (run 3).
+        let w = |k: &str| s.worst_case.get(k).map(|w| (w.value, w.index));
+        assert_eq!(w("J_u"), Some((f64::INFINITY, 1)));
+        assert_eq!(w("J_peak"), Some((1.5, 3)));
+        let json = serde_json::to_string(&s).unwrap_or_default();
+        assert!(
+            json.contains("\"value\":\"inf\"") && json.contains("\"inf\":1"),
+            "{json}"
+        );
+        assert!(
+            !json.contains("median_method"),
+            "every median exact: {json}"
+        );
+    }
 }
