@@ -122,6 +122,17 @@ fn an_overflowing_range_and_a_too_short_default_tau_are_refused_naming_the_key()
         &["sweep", "e2.toml", "--out", "out"],
         &["monte_carlo.initial.e2", "overflows"],
     );
+    std::fs::write(
+        w.join("grid.toml"),
+        "base = \"paper-second-order\"\ncontroller = \"ppf\"\n[grid]\n\
+         \"initial.0.1\" = { linspace = [-1e308, 1e308, 3] }\n",
+    )
+    .expect("write");
+    refused(
+        w,
+        &["sweep", "grid.toml", "--out", "out"],
+        &["grid.initial.0.1", "overflow"],
+    );
     // The default tau (0.05 s) is below 1e-6 t_end when t_end = 1e5 s.
     std::fs::write(
         w.join("long.toml"),

@@ -68,6 +68,16 @@ pub(super) fn axis_values(
                 return Err(bad("n must be between 1 and 1000000"));
             }
             let n = n as usize;
+            let overflow = match kind.as_str() {
+                "linspace" => !(hi - lo).is_finite(),
+                _ => !(hi / lo).is_finite(),
+            };
+            if overflow && n > 2 && lo.is_finite() && hi.is_finite() {
+                return Err(bad(&format!(
+                    "{kind} [{lo}, {hi}, {n}]: the points between the ends overflow (hi - lo \
+                     or hi / lo is not finite); use a narrower range"
+                )));
+            }
             let frac = |i: usize| {
                 if n == 1 {
                     0.0

@@ -571,7 +571,9 @@ impl Sweep {
             );
         }
         let rec = (std::mem::size_of::<super::Record>() + 8 * self.params_len()) as f64;
-        e.memory(format!("{runs} run records held"), runs * rec);
+        if crate::budget::SWEEP_HOLDS_RECORDS {
+            e.memory(format!("{runs} run records held"), runs * rec);
+        }
         let cols = super::runs_csv::header(m).len();
         e.disk(
             format!("{runs} rows of runs.csv"),

@@ -1,7 +1,8 @@
 //! The `runs.csv` format, through the `csv` crate: the header, one row per [`Record`]
-//! (numbers in Rust's shortest round-trip form, an absent value empty, fields quoted
-//! only when they hold `,`, `"`, `\r` or `\n`, rows ended by `\n`), and parsing a row
-//! back for `merge` (errors name the column).
+//! (numbers in Rust's shortest round-trip form, a non-finite metric of a simulated run
+//! `inf`, `-inf` or `nan`, an absent value empty, fields quoted only when they hold
+//! `,`, `"`, `\r` or `\n`, rows ended by `\n`), parsing a row back for `merge` (errors
+//! name the column), and `shard.json` with the SHA-256 of the rows as written.
 
 use super::file::{Manifest, McDisturbance};
 use super::grid::grid_indices;
