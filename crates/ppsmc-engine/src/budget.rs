@@ -93,7 +93,7 @@ impl Estimate {
     pub fn check(&self, limits: &Limits, source: &str) -> Result<(), ScenarioError> {
         let over = |kind: &str, est: u64, lim: u64, terms: &[(String, u64)], flag: &str| {
             let mut t: Vec<&(String, u64)> = terms.iter().collect();
-            t.sort_by(|a, b| b.1.cmp(&a.1));
+            t.sort_by_key(|x| std::cmp::Reverse(x.1));
             let parts: Vec<String> = t
                 .iter()
                 .take(3)

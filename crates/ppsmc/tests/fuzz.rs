@@ -62,7 +62,7 @@ fn mutate(text: &str, rng: &mut Rng) -> String {
     let n = out.len().max(1);
     match rng.below(8) {
         // A value replaced.
-        0 | 1 | 2 => {
+        0..=2 => {
             let i = rng.below(n);
             if let Some(l) = out.get_mut(i)
                 && let Some((k, _)) = l.split_once('=')

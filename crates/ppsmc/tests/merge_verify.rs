@@ -139,6 +139,9 @@ fn flip(s: &str) -> String {
 
 type Corruption = (&'static str, fn(&Path), &'static str);
 
+/// A harmless change of a runs.csv text.
+type Variation = fn(&str) -> String;
+
 fn swapped_seed2(root: &Path) {
     let s = shards();
     for f in ["runs.csv", "sweep.json", "shard.json"] {
@@ -257,7 +260,7 @@ const MATRIX: &[Corruption] = &[
     ),
     (
         "the fingerprint edited",
-        |r| edit(r, 1, "sweep.json", |t| flip_fingerprint(t)),
+        |r| edit(r, 1, "sweep.json", flip_fingerprint),
         "fingerprint",
     ),
     (
@@ -303,7 +306,7 @@ fn every_corruption_of_the_matrix_is_refused_with_exit_2() {
 #[test]
 fn harmless_variations_merge_byte_identically() {
     let s = shards();
-    let variations: [(&str, fn(&str) -> String); 3] = [
+    let variations: [(&str, Variation); 3] = [
         ("rows reversed", |t| {
             let mut l: Vec<&str> = t.lines().collect();
             l[1..].reverse();

@@ -122,11 +122,11 @@ impl Sweep {
                 ),
             ));
         }
-        let axes = axes(&ctx, &file)?;
-        let counts = counts(&ctx, &file, &axes)?;
+        let axes = axes(ctx, file)?;
+        let counts = counts(ctx, file, &axes)?;
         let points = points(
-            &ctx,
-            &file,
+            ctx,
+            file,
             &axes,
             counts.grid_points,
             &base_text,
