@@ -257,7 +257,7 @@ mod tests {
         assert!(parse_size("1e400").is_err());
         assert_eq!(size(512), "512 B");
         assert_eq!(size(3 << 20), "3.0 MiB");
-        assert_eq!(size(u64::MAX), "1.6e7 TiB");
+        assert_eq!(size(u64::MAX), "1.7e7 TiB");
     }
 
     #[test]

@@ -131,7 +131,11 @@ fn an_overflowing_range_and_a_too_short_default_tau_are_refused_naming_the_key()
     refused(
         w,
         &["sweep", "grid.toml", "--out", "out"],
-        &["grid.initial.0.1", "overflow"],
+        &[
+            "`grid.\"initial.0.1\"`",
+            "linspace [-1e308, 1e308, 3]",
+            "overflow",
+        ],
     );
     // The default tau (0.05 s) is below 1e-6 t_end when t_end = 1e5 s.
     std::fs::write(

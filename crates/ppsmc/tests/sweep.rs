@@ -527,7 +527,7 @@ fn merge_refuses_a_non_finite_number_naming_the_file_the_run_and_the_column() {
     assert!(err.contains(&csv.display().to_string()), "{err}");
     assert!(err.contains("run 1:"), "{err}");
     assert!(err.contains("J_u"), "{err}");
-    assert!(err.contains("not a finite number"), "{err}");
+    assert!(err.contains("nan only for stop non_finite"), "{err}");
     assert!(!merged.join("runs.csv").exists());
 }
 

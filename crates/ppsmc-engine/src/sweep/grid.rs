@@ -74,7 +74,7 @@ pub(super) fn axis_values(
             };
             if overflow && n > 2 && lo.is_finite() && hi.is_finite() {
                 return Err(bad(&format!(
-                    "{kind} [{lo}, {hi}, {n}]: the points between the ends overflow (hi - lo \
+                    "{kind} [{lo:e}, {hi:e}, {n}]: the points between the ends overflow (hi - lo \
                      or hi / lo is not finite); use a narrower range"
                 )));
             }

@@ -314,7 +314,7 @@ fn read_rows(d: &Path, m: &Manifest, sweep: &Sweep, sf: &ShardFile) -> Result<Ro
         check_index(d, &csv, m, &line, idx)?;
         let rec = parse_row(m, &row)
             .and_then(|rec| verify::check_row(sweep, &rec, &row).map(|()| rec))
-            .map_err(|e| merge_err(&csv, format!("line {}, run {idx}: {e}", line())))?;
+            .map_err(|e| merge_err(&csv, format!("run {idx}: {e} (line {})", line())))?;
         rows.push((idx, rec));
     }
     if rows.len() as u64 != m.runs_in_shard {
