@@ -4,6 +4,9 @@
 use super::file::{Axis, Draw, E1Draw, Manifest, McDisturbance, McSpec, SweepFile, fnv1a};
 use super::grid::{Ctx, axis_values, describe_point, grid_indices, point_scenario};
 use super::{FORMAT, MAX_GRID_POINTS, MAX_RUNS};
+
+/// The knot spacing of a `[monte_carlo]` random disturbance without `tau`, s.
+pub(crate) const DEFAULT_TAU: f64 = 0.05;
 use crate::scenario::{self, ControllerDef, Scenario, ScenarioError};
 use ppsmc_sim::prelude::*;
 use std::path::{Path, PathBuf};
@@ -59,6 +62,51 @@ impl Sweep {
         let ctx = Ctx { text, source };
         let file = parse_file(&ctx)?;
         let (base_text, base_source) = base_text(&ctx, &file, dir)?;
+        Self::from_file(&ctx, &file, base_text, base_source, default_name)
+    }
+
+    /// The sweep that `sweep.json` `m` defines, with its base scenario's text (from
+    /// `shard.json` for a base given as a path): what `merge` checks shards against.
+    /// The fingerprint is recomputed, never copied from `m`.
+    pub(crate) fn from_manifest(
+        m: &Manifest,
+        base_text: Option<(String, String)>,
+        source: &str,
+    ) -> Result<Self, ScenarioError> {
+        let grid = m
+            .axes
+            .iter()
+            .map(|a| {
+                let vals = a.values.iter().map(|&v| toml::Value::Float(v)).collect();
+                (a.key.clone(), toml::Value::Array(vals))
+            })
+            .collect();
+        let file = SweepFile {
+            name: Some(m.name.clone()),
+            description: m.description.clone(),
+            base: m.base.clone(),
+            controller: m.controller.clone(),
+            grid,
+            monte_carlo: m.monte_carlo.clone(),
+            traces: m.traces.clone(),
+            plot: m.plot,
+        };
+        let ctx = Ctx { text: "", source };
+        let (text, base_source) = match base_text {
+            Some(b) => b,
+            None => self::base_text(&ctx, &file, None)?,
+        };
+        Self::from_file(&ctx, &file, text, base_source, &m.name)
+    }
+
+    /// A parsed sweep file with its base scenario's text.
+    fn from_file(
+        ctx: &Ctx<'_>,
+        file: &SweepFile,
+        base_text: String,
+        base_source: String,
+        default_name: &str,
+    ) -> Result<Self, ScenarioError> {
         let base = Scenario::from_text(&base_text, &base_source)?;
         if base.controller(&file.controller).is_none() {
             return Err(ctx.err(
@@ -74,11 +122,11 @@ impl Sweep {
                 ),
             ));
         }
-        let axes = axes(&ctx, &file)?;
-        let counts = counts(&ctx, &file, &axes)?;
+        let axes = axes(ctx, file)?;
+        let counts = counts(ctx, file, &axes)?;
         let points = points(
-            &ctx,
-            &file,
+            ctx,
+            file,
             &axes,
             counts.grid_points,
             &base_text,
@@ -107,12 +155,16 @@ impl Sweep {
             fingerprint: String::new(),
             shard: [0, 1],
             runs_in_shard: counts.runs_total,
+            base_text: None,
         };
         manifest.fingerprint = fnv1a(
             serde_json::to_string(&manifest)
                 .unwrap_or_default()
                 .as_bytes(),
         );
+        if !scenario::BUILTIN.iter().any(|(n, _)| *n == file.base) {
+            manifest.base_text = Some((base_text, base_source));
+        }
         Ok(Self { manifest, points })
     }
 
@@ -343,6 +395,16 @@ fn check_draw(
     if lo > hi {
         return Err(ctx.err(parts, format!("range [{lo}, {hi}] has lo > hi")));
     }
+    if !(hi - lo).is_finite() {
+        // A draw is lo + (hi - lo) u: an infinite width makes every value non-finite.
+        return Err(ctx.err(
+            parts,
+            format!(
+                "range [{lo}, {hi}]: its width hi - lo overflows (a draw is lo + (hi - lo) u); \
+                 use a range narrower than 1.7e308"
+            ),
+        ));
+    }
     if !(rule(lo) && rule(hi)) {
         return Err(ctx.err(parts, format!("values must be {what}")));
     }
@@ -390,7 +452,14 @@ fn check_mc(
             check_dist(ctx, "bound", bound, |v| v >= 0.0, ">= 0")?;
             let t_end = scn.sim.t_end;
             let rule = |v: f64| v >= 1e-6 * t_end && v > 0.0;
-            check_dist(ctx, "tau", tau, rule, "> 0 (and at least 1e-6 t_end)")?;
+            // The default tau (0.05 s) obeys the rule too: checked as if written.
+            let tau = Some(tau.unwrap_or(Draw::Fixed(DEFAULT_TAU)));
+            let what = if t_end > 0.05e6 {
+                "> 0 and at least 1e-6 t_end (the default tau is 0.05 s: set `tau`)"
+            } else {
+                "> 0 (and at least 1e-6 t_end)"
+            };
+            check_dist(ctx, "tau", tau, rule, what)?;
         }
         None => {}
     }
@@ -457,4 +526,91 @@ fn check_e1(ctx: &Ctx<'_>, e1: E1Draw, rho0: f64, at: &At) -> Result<(), Scenari
         ));
     }
     Ok(())
+}
+
+impl Sweep {
+    /// The peak memory and disk space of running shard `shard` of this sweep with
+    /// `threads` workers, before anything runs (see [`crate::budget`]).
+    pub fn estimate(&self, shard: super::Shard, threads: usize) -> crate::budget::Estimate {
+        use crate::budget::{POINT_MEMORY, TRACE_ROW_DISK, TRACE_ROW_MEMORY, csv_row_bytes};
+        let m = &self.manifest;
+        let mut e = crate::budget::Estimate::default();
+        let runs = shard.runs_of(m.runs_total) as f64;
+        let steps = self
+            .points
+            .iter()
+            .map(|p| p.scn.sim.steps())
+            .max()
+            .unwrap_or(0) as u64;
+        let points = m.grid_points as f64;
+        e.memory(
+            format!("{points} validated grid points"),
+            points * POINT_MEMORY as f64,
+        );
+        let mc = m.monte_carlo.as_ref();
+        if mc.and_then(|mc| mc.disturbance).is_none() {
+            let knots: f64 = self
+                .points
+                .iter()
+                .map(|p| crate::budget::random_knot_bytes(&p.scn.disturbance, steps).0)
+                .sum();
+            e.memory("the random disturbances' knots of the grid points", knots);
+        }
+        if let Some(McDisturbance::Random { tau, .. }) = mc.and_then(|mc| mc.disturbance) {
+            let lo = tau.map_or(DEFAULT_TAU, |t| t.range()[0]);
+            let t_end = self
+                .points
+                .iter()
+                .map(|p| p.scn.sim.t_end)
+                .fold(0.0, f64::max);
+            let sig = Signal::Random(RandomSignal::new(0.0, lo, t_end, 0));
+            let one = crate::budget::random_knot_bytes(&sig, steps).0;
+            e.memory(
+                format!("a drawn random disturbance per thread ({threads} threads)"),
+                one * threads as f64,
+            );
+        }
+        let rec = (std::mem::size_of::<super::Record>() + 8 * self.params_len()) as f64;
+        if crate::budget::SWEEP_HOLDS_RECORDS {
+            e.memory(format!("{runs} run records held"), runs * rec);
+        }
+        let cols = super::runs_csv::header(m).len();
+        e.disk(
+            format!("{runs} rows of runs.csv"),
+            runs * csv_row_bytes(cols),
+        );
+        let groups = 1.0 + m.axes.iter().map(|a| a.values.len() as f64).sum::<f64>();
+        let per_group = (runs / groups.max(1.0))
+            .min(super::EXACT_CAP as f64)
+            .max(1.0);
+        e.memory("the summary's groups", groups * 13.0 * 8.0 * per_group);
+        let traced = m.traces.iter().filter(|&&i| i % shard.n == shard.k).count() as f64;
+        let rows = steps as f64 + 1.0;
+        if traced > 0.0 {
+            e.memory("one trace", rows * TRACE_ROW_MEMORY as f64);
+            e.disk(
+                format!("{traced} traces of {rows} rows"),
+                traced * rows * TRACE_ROW_DISK as f64,
+            );
+        }
+        e
+    }
+
+    /// The most steps of a run (the longest t_end / dt of the grid points).
+    pub fn steps(&self) -> usize {
+        self.points
+            .iter()
+            .map(|p| p.scn.sim.steps())
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// The number of plant parameters drawn per run.
+    fn params_len(&self) -> usize {
+        self.manifest
+            .monte_carlo
+            .as_ref()
+            .and_then(|mc| mc.plant.as_ref())
+            .map_or(0, |pl| pl.params.len())
+    }
 }
