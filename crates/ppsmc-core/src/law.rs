@@ -62,12 +62,13 @@ impl<T: Real> Measurement<T> {
         self.g = g;
         self
     }
+    /// Whether every field is finite: v 0 is 0 for a finite v and NaN for an infinite
+    /// or NaN one, so one comparison of the sum tests all five (one branch, no
+    /// per-field tests in the loop).
+    #[inline(always)]
     fn all_finite(&self) -> bool {
-        self.t.is_finite()
-            && self.e1.is_finite()
-            && self.e2.is_finite()
-            && self.f.is_finite()
-            && self.g.is_finite()
+        let z = T::zero();
+        ((self.t * z + self.e1 * z) + (self.e2 * z + self.f * z)) + self.g * z == z
     }
 }
 
@@ -129,6 +130,25 @@ pub trait Controller<T: Real> {
         state: &mut LawState<T>,
         m: &Measurement<T>,
     ) -> Result<ControlOutput<T>, StepError>;
+
+    /// Calls `v` with the concrete law behind this controller: the controller itself,
+    /// or for [`Law`] the law of its variant. A loop written as a [`LawVisitor`] is then
+    /// compiled once per law, without a match on the variant at every step.
+    #[inline]
+    fn visit<V: LawVisitor<T>>(&self, v: V) -> V::Output
+    where
+        Self: Sized,
+    {
+        v.visit(self)
+    }
+}
+
+/// Code to run with a concrete law (see [`Controller::visit`]).
+pub trait LawVisitor<T: Real> {
+    /// What the code returns.
+    type Output;
+    /// Runs with `law`.
+    fn visit<C: Controller<T>>(self, law: &C) -> Self::Output;
 }
 
 /// Parameters shared by every law: the hybrid gain, the sign function and the actuator
@@ -564,6 +584,15 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for Law<T, P> {
             Law::PpfAsWritten(l) => l.step(state, m),
             Law::NonPpf(l) => l.step(state, m),
             Law::PpfBarrier(l) => l.step(state, m),
+        }
+    }
+    #[inline]
+    fn visit<V: LawVisitor<T>>(&self, v: V) -> V::Output {
+        match self {
+            Law::FirstOrderPpf(l) => v.visit(l),
+            Law::PpfAsWritten(l) => v.visit(l),
+            Law::NonPpf(l) => v.visit(l),
+            Law::PpfBarrier(l) => v.visit(l),
         }
     }
 }

@@ -66,6 +66,7 @@ pub mod prelude {
     pub use crate::gain::{GainEval, HybridGain, HybridGainConfig, InnerLaw, Region};
     pub use crate::law::{
         ControlOutput, Controller, FirstOrderPpf, Law, LawConfig, LawCore, LawKind, LawState,
+        LawVisitor,
         Measurement, NonPpf, Oscillator, PpfAsWritten, PpfBarrier,
     };
     pub use crate::ppf::{ExpPpf, ExpPpfConfig, PerformanceFunction, PpfMemo};

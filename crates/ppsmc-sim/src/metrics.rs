@@ -66,11 +66,23 @@ pub struct Metrics {
 }
 
 /// Online accumulator of [`Metrics`]; feed it rows in time order.
+///
+/// The per-row work is kept to what every row needs (the integrals of u^2, |e1|, e1^2,
+/// the peaks and the total variation); everything about the envelope's outside (the
+/// exit, the violation intervals, J_viol, the time outside) runs only on rows at or
+/// outside the envelope and the first row back, out of line. The sums are formed in
+/// the same order as the plain formulas, so the results are the same bits.
 #[derive(Debug, Clone)]
 pub struct MetricsAcc {
     eps: f64,
-    /// The previous row's (t, |e1|, e1^2, u, max(0, |e1| - rho), |e1| - rho).
-    prev: Option<[f64; 6]>,
+    /// Whether a row has been seen (the `prev_*` fields hold it).
+    started: bool,
+    /// The previous row's t, |e1|, e1^2, u and |e1| - rho.
+    prev_t: f64,
+    prev_a: f64,
+    prev_sq: f64,
+    prev_u: f64,
+    prev_v: f64,
     first_t: f64,
     m: Metrics,
     tv: f64,
@@ -86,7 +98,12 @@ impl MetricsAcc {
     pub fn new(eps: f64) -> Self {
         Self {
             eps,
-            prev: None,
+            started: false,
+            prev_t: 0.0,
+            prev_a: 0.0,
+            prev_sq: 0.0,
+            prev_u: 0.0,
+            prev_v: 0.0,
             first_t: 0.0,
             m: Metrics::default(),
             tv: 0.0,
@@ -102,6 +119,9 @@ impl MetricsAcc {
         if let Some(iv) = self.open_violation.take() {
             self.m.violation_intervals.push(iv);
         }
+        if self.started {
+            self.m.duration = self.prev_t - self.first_t;
+        }
         let dur = self.m.duration;
         self.m.chattering = if dur > 0.0 { self.tv / dur } else { 0.0 };
         self.m.saturated_fraction = if self.n > 0 {
@@ -111,59 +131,93 @@ impl MetricsAcc {
         };
         self.m
     }
+
+    /// The envelope's part of a row at or outside the envelope (v = |e1| - rho >= 0), or
+    /// of the first row back inside (the previous v > 0, or a violation interval open):
+    /// the exit time, the violation intervals, J_viol and the time outside. `h` is the
+    /// step from the previous row (`None` for the first row).
+    #[cold]
+    #[inline(never)]
+    fn outside(&mut self, t: f64, v: f64, h: Option<f64>) {
+        let m = &mut self.m;
+        if v >= 0.0 && !m.exited {
+            m.exited = true;
+            m.left_envelope_at = Some(t);
+        }
+        if v > 0.0 {
+            match &mut self.open_violation {
+                Some(iv) => iv[1] = t,
+                None => self.open_violation = Some([t, t]),
+            }
+        } else if let Some(iv) = self.open_violation.take() {
+            m.violation_intervals.push(iv);
+        }
+        if let Some(dt) = h {
+            let (pex, ex) = (self.prev_v.max(0.0), v.max(0.0));
+            m.j_viol += 0.5 * dt * (pex + ex);
+            m.time_outside += time_positive(dt, self.prev_v, v);
+        }
+    }
 }
 
 impl Recorder for MetricsAcc {
     #[inline(always)]
     fn record(&mut self, r: &Row) {
-        let m = &mut self.m;
         let a = r.e1.abs();
-        m.j_peak = m.j_peak.max(a / r.rho);
-        m.peak_u = m.peak_u.max(r.u.abs());
-        if m.reaching_time.is_none() && r.s.abs() <= self.eps {
-            m.reaching_time = Some(r.t);
+        // max(J_peak, a / rho) without the division on most rows: fl(a / rho) > J_peak
+        // implies a >= fl(J_peak rho) (rounding is monotone), so the test skips only
+        // rows that cannot raise the peak.
+        if a >= self.m.j_peak * r.rho {
+            self.m.j_peak = self.m.j_peak.max(a / r.rho);
+        }
+        let ua = r.u.abs();
+        if ua > self.m.peak_u {
+            self.m.peak_u = ua;
+        }
+        if self.m.reaching_time.is_none() && r.s.abs() <= self.eps {
+            self.m.reaching_time = Some(r.t);
         }
         self.n += 1;
         self.n_sat += u64::from(r.saturated);
         self.last_saturated = r.saturated;
-        if a >= r.rho && !m.exited {
-            m.exited = true;
-            m.left_envelope_at = Some(r.t);
-        }
-        if a > r.rho {
-            match &mut self.open_violation {
-                Some(iv) => iv[1] = r.t,
-                None => self.open_violation = Some([r.t, r.t]),
-            }
-        } else if let Some(iv) = self.open_violation.take() {
-            m.violation_intervals.push(iv);
-        }
         let sq = r.e1 * r.e1;
         let v = a - r.rho;
-        let ex = v.max(0.0);
-        match self.prev {
-            None => self.first_t = r.t,
-            Some([pt, pa, psq, pu, pex, pv]) => {
-                let h = 0.5 * (r.t - pt);
-                m.j_u += h * (pu * pu + r.u * r.u);
-                m.iae += h * (pa + a);
-                m.ise += h * (psq + sq);
-                m.j_viol += h * (pex + ex);
-                self.tv += (r.u - pu).abs();
-                m.duration = r.t - self.first_t;
-                m.time_outside += time_positive(r.t - pt, pv, v);
+        if self.started {
+            let pt = self.prev_t;
+            let h = 0.5 * (r.t - pt);
+            let pu = self.prev_u;
+            self.m.j_u += h * (pu * pu + r.u * r.u);
+            self.m.iae += h * (self.prev_a + a);
+            self.m.ise += h * (self.prev_sq + sq);
+            self.tv += (r.u - pu).abs();
+            // Rows strictly inside after a row strictly inside add nothing outside
+            // (J_viol and the time outside grow by exactly 0 there); a previous row
+            // strictly outside (v > 0) left a violation interval open.
+            if v >= 0.0 || self.open_violation.is_some() {
+                self.outside(r.t, v, Some(r.t - pt));
+            }
+        } else {
+            self.started = true;
+            self.first_t = r.t;
+            if v >= 0.0 {
+                self.outside(r.t, v, None);
             }
         }
-        self.prev = Some([r.t, a, sq, r.u, ex, v]);
+        self.prev_t = r.t;
+        self.prev_a = a;
+        self.prev_sq = sq;
+        self.prev_u = r.u;
+        self.prev_v = v;
     }
     /// The exit sample with the last applied command held (see [`Exit::row`]); its s is
     /// not known, and does not count for the reaching time. Out of line: it runs once,
     /// and a second inlined copy of `record` would weigh on the hot loop's code.
     #[inline(never)]
     fn exit(&mut self, exit: &Exit) {
-        let Some([_, _, _, u, _, _]) = self.prev else {
+        if !self.started {
             return;
-        };
+        }
+        let u = self.prev_u;
         self.record(&Row {
             t: exit.t,
             e1: exit.x[0],

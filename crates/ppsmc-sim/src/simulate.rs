@@ -9,7 +9,7 @@
 use crate::disturbance::{Disturbance, GridSignal};
 use crate::plant::{Plant, State};
 use crate::trace::{Exit, Recorder, Row, Trace};
-use ppsmc_core::law::{ControlOutput, Controller, LawState, Measurement};
+use ppsmc_core::law::{ControlOutput, Controller, LawState, LawVisitor, Measurement};
 use ppsmc_core::ppf::PerformanceFunction;
 use ppsmc_core::{Real, StepError};
 use serde::{Deserialize, Serialize};
@@ -252,9 +252,10 @@ fn measure<P: Plant>(plant: &P, t: f64, x: &State) -> Measurement<f64> {
     }
 }
 
-#[inline]
+/// Whether both components are finite (v 0 is NaN exactly for an infinite or NaN v).
+#[inline(always)]
 pub(crate) fn finite2(x: &State) -> bool {
-    x[0].is_finite() && x[1].is_finite()
+    x[0] * 0.0 + x[1] * 0.0 == 0.0
 }
 
 #[inline]
@@ -369,6 +370,54 @@ where
     D: Disturbance,
     R: Recorder,
 {
+    // Once per law of a `Law` (no match on the variant in the loop).
+    law.visit(Loop {
+        plant,
+        dist,
+        x0,
+        cfg,
+        rec,
+    })
+}
+
+/// The loop of [`simulate_into`], run with the concrete law ([`Controller::visit`]).
+struct Loop<'a, P, D, R> {
+    plant: &'a P,
+    dist: &'a D,
+    x0: State,
+    cfg: &'a SimConfig,
+    rec: &'a mut R,
+}
+
+impl<P: Plant, D: Disturbance, R: Recorder> LawVisitor<f64> for Loop<'_, P, D, R> {
+    type Output = Stop;
+    #[inline]
+    fn visit<C: Controller<f64>>(self, law: &C) -> Stop {
+        // The integrator is a constant of each copy of the loop (no test per step).
+        if self.cfg.integrator == Integrator::Rk4 {
+            run_loop::<true, P, C, D, R>(self.plant, law, self.dist, self.x0, self.cfg, self.rec)
+        } else {
+            run_loop::<false, P, C, D, R>(self.plant, law, self.dist, self.x0, self.cfg, self.rec)
+        }
+    }
+}
+
+/// The closed loop of [`simulate_into`] for one concrete law and integrator (`RK4`).
+#[inline]
+fn run_loop<const RK4: bool, P, C, D, R>(
+    plant: &P,
+    law: &C,
+    dist: &D,
+    x0: State,
+    cfg: &SimConfig,
+    rec: &mut R,
+) -> Stop
+where
+    P: Plant,
+    C: Controller<f64>,
+    D: Disturbance,
+    R: Recorder,
+{
     let n = cfg.steps();
     let dt = cfg.dt;
     rec.reserve(n + 1);
@@ -380,10 +429,13 @@ where
     // d is read on the grid in time order: at t_k for Euler, and on the half-step grid
     // (t_k, t_k + dt/2, t_{k+1}) for RK4; (2k) (dt/2) = k dt exactly, so both grids
     // share the points t_k.
-    let rk4 = cfg.integrator == Integrator::Rk4;
-    let mut d_grid = dist.on_grid(if rk4 { 0.5 * dt } else { dt });
+    let mut d_grid = dist.on_grid(if RK4 { 0.5 * dt } else { dt });
     let mut d = d_grid.next_value();
-    for k in 0..=n {
+    // k <= MAX_STEPS < 2^53: the signed conversion gives the same t = k dt as the
+    // unsigned one, in one instruction instead of several on baseline x86-64.
+    let n = n as i64;
+    let mut k: i64 = 0;
+    loop {
         let t = k as f64 * dt;
         let out = match law.step(&mut st, &measure(plant, t, &x)) {
             Ok(o) => o,
@@ -391,14 +443,14 @@ where
         };
         rec.record(&row(t, &x, &out, out.xi, d));
         if k == n {
-            break;
+            return Stop::Horizon;
         }
-        (x, d) = step_plant(plant, rk4, t, &x, out.u, d, &mut d_grid, dt);
+        (x, d) = step_plant(plant, RK4, t, &x, out.u, d, &mut d_grid, dt);
         if !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }
+        k += 1;
     }
-    Stop::Horizon
 }
 
 /// [`simulate_into`] for a built-in [`Signal`], with a sine resolved to [`Sine`] before
