@@ -8,8 +8,9 @@
  *
  * The arithmetic is ppsmc's, operation for operation (the same recurrences: rho by its
  * decay factor re-anchored every 64 steps, the sine by rotation re-anchored every 64
- * steps, statrs' erf_inv/erfc_inv for xi, glibc's pow and exp as Rust's std calls
- * them), so the metrics can be compared with ppsmc's to the last digits. What is left
+ * steps, the kernels of ppsmc-core for xi (statrs' rational approximations in Estrin's
+ * form) and chi's exponential, the Gaussian gain's polynomial in Estrin's form, the
+ * plant's (f + d) + g u, glibc's pow, log and exp where ppsmc calls them), so the metrics can be compared with ppsmc's to the last digits. What is left
  * out is only what ppsmc carries for generality: the Result plumbing, the finiteness
  * checks, the row of diagnostics, the dispatch over plants, signals and laws.
  *
@@ -23,6 +24,7 @@
  * Build: cc -O3 -ffp-contract=off paper_loop.c -lm   (bench/compare/run_c.sh)
  */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -53,11 +55,21 @@
 
 enum law { NON_PPF, AS_WRITTEN, BARRIER };
 
-/* statrs' evaluate::polynomial: Horner from the highest coefficient, from 0. */
+/* ppsmc-core's kernels::estrin: the polynomial c[0] + c[1] z + ... in Estrin's form,
+ * written out for the sizes used (n is a constant after inlining). */
 static inline double poly(double z, const double *c, int n) {
-    double acc = 0.0;
-    for (int i = n - 1; i >= 0; i--) acc = acc * z + c[i];
-    return acc;
+    double z2 = z * z, z4 = z2 * z2;
+    double lo = ((c[0] + c[1] * z) + z2 * (c[2] + c[3] * z));
+    if (n == 7) return lo + z4 * ((c[4] + c[5] * z) + z2 * c[6]);
+    double l8 = lo + z4 * ((c[4] + c[5] * z) + z2 * (c[6] + c[7] * z));
+    switch (n) {
+    case 8: return l8;
+    case 9: return l8 + (z4 * z4) * c[8];
+    case 10: return l8 + (z4 * z4) * (c[8] + c[9] * z);
+    case 11: return l8 + (z4 * z4) * ((c[8] + c[9] * z) + z2 * c[10]);
+    case 12: return l8 + (z4 * z4) * ((c[8] + c[9] * z) + z2 * (c[10] + c[11] * z));
+    default: abort();
+    }
 }
 #define POLY(z, name) poly((z), ERF_INV_##name, (int)(sizeof ERF_INV_##name / sizeof(double)))
 
@@ -87,28 +99,38 @@ static double erf_inv_impl(double p, double q, double s) {
     }
     return s * (y * x + r * x);
 }
-static double erf_inv(double x) {
-    if (x == 0.0) return 0.0;
-    if (x >= 1.0) return INFINITY;
-    if (x <= -1.0) return -INFINITY;
-    return x < 0.0 ? erf_inv_impl(-x, 1.0 + x, -1.0) : erf_inv_impl(x, 1.0 - x, 1.0);
-}
-static double erfc_inv(double x) {
-    if (x <= 0.0) return INFINITY;
-    if (x >= 2.0) return -INFINITY;
-    return x > 1.0 ? erf_inv_impl(-1.0 + x, 2.0 - x, -1.0) : erf_inv_impl(1.0 - x, x, 1.0);
-}
-/* xi = erfinv(x / rho), the margin form for |x| >= rho / 2 (ppsmc_core::transform). */
+/* xi = erfinv(x / rho), the margin form for |x| >= rho / 2 (ppsmc_core::transform's
+ * f64 path: one kernel, p = |x| / rho or p = 1 - m with m = (rho - |x|) / rho). */
 static inline double xi_from_x(double x, double rho) {
-    double ax = fabs(x), gap = rho - ax;
-    if (ax < rho / 2.0) return erf_inv(x / rho);
-    double mag = erfc_inv(gap / rho);
+    double ax = fabs(x), gap = rho - ax, p, q;
+    if (!(ax < rho / 2.0)) { q = gap / rho; p = 1.0 - q; }
+    else { p = ax / rho; q = 1.0 - p; }
+    double mag = erf_inv_impl(p, q, 1.0);
     return x < 0.0 ? -mag : mag;
+}
+
+/* ppsmc-core's kernels::exp: n = round(x / ln 2) by the 1.5 2^52 shift, e^r =
+ * 1 + (r + r^2 Q(r)) (degree-13 Taylor in Estrin's form), times 2^n from its bits. */
+static const double EXP_Q[12] = {0.5, 1.0 / 6.0, 1.0 / 24.0, 1.0 / 120.0, 1.0 / 720.0,
+    1.0 / 5040.0, 1.0 / 40320.0, 1.0 / 362880.0, 1.0 / 3628800.0, 1.0 / 39916800.0,
+    1.0 / 479001600.0, 1.0 / 6227020800.0};
+static inline double exp_k(double x) {
+    const double SHIFT = 6755399441055744.0;
+    if (!(fabs(x) < 708.0)) return exp(x);
+    double kf = x * M_LOG2E + SHIFT, n = kf - SHIFT;
+    double r = (x - n * 6.93147180369123816490e-01) - n * 1.90821492927058770002e-10;
+    double pr = 1.0 + (r + (r * r) * poly(r, EXP_Q, 12));
+    int64_t kb, sb;
+    memcpy(&kb, &kf, 8); memcpy(&sb, &SHIFT, 8);
+    uint64_t e = (uint64_t)(kb - sb + 1023) << 52;
+    double two_n;
+    memcpy(&two_n, &e, 8);
+    return pr * two_n;
 }
 
 /* The parts every law shares, computed once per run as ppsmc builds them. */
 struct consts {
-    double eps0g, gscale, q, sd, cd, fa, fb, sqrt_pi_2;
+    double eps0g, gscale, q, sd, cd, fa, fb, sqrt_pi_2, gp[5];
 };
 static struct consts make_consts(void) {
     struct consts k;
@@ -120,22 +142,27 @@ static struct consts make_consts(void) {
     k.fa = -2.0 * ZETA * WN;
     k.fb = WN * WN;
     k.sqrt_pi_2 = sqrt(M_PI) / 2.0;
+    k.gp[0] = k.gscale; k.gp[1] = k.gscale / 2.0; k.gp[2] = k.gscale / 8.0;
+    k.gp[3] = k.gscale / 48.0; k.gp[4] = k.gscale / 384.0;
     return k;
 }
 
 /* G_hyb(s) (ppsmc_core::gain): outer law with pow, Gaussian inner law by its Taylor
- * polynomial below q = 1/1024 (always, for |s| <= eps = 0.01). */
+ * polynomial in z = s^2 below 2^-9 (always, for |s| <= eps = 0.01), in Estrin's form
+ * with the scale folded into the coefficients. */
 static inline double gain(const struct consts *k, double s) {
     double r = fabs(s);
     if (r > EPS) {
         double rg = pow(r, GAMMA);
         return K0 + K1 * rg / (k->eps0g + rg);
     }
-    double q = r * r / 2.0;
-    double e = q < 1.0 / 1024.0
-                   ? 1.0 - q * (1.0 - q * (0.5 - q * (1.0 / 6.0 - q * (1.0 / 24.0))))
-                   : exp(-q);
-    return k->gscale * e;
+    double z = r * r;
+    if (z < 1.0 / 512.0) {
+        double c0 = k->gscale, c1 = k->gscale / 2.0, c2 = k->gscale / 8.0,
+               c3 = k->gscale / 48.0, c4 = k->gscale / 384.0, z2 = z * z;
+        return (c0 - c1 * z) + z2 * ((c2 - c3 * z) + c4 * z2);
+    }
+    return k->gscale * exp(-(z / 2.0));
 }
 
 struct metrics {
@@ -174,7 +201,7 @@ static struct metrics run_scalar(enum law law, const struct consts *k) {
             double xi = xi_from_x(e1, rho), psi = e1 / rho;
             s = e2 + C_SLOPE * xi;
             g = gain(k, s);
-            double chi = k->sqrt_pi_2 * exp(xi * xi) / rho;
+            double chi = k->sqrt_pi_2 * exp_k(xi * xi) / rho;
             num = -f - C_SLOPE * chi * (e2 - rho_dot * psi) - g * (s / (fabs(s) + DELTA));
         }
         int sat = fabs(num) > U_MAX;
@@ -199,7 +226,7 @@ static struct metrics run_scalar(enum law law, const struct consts *k) {
         if (j == NSTEPS) break;
         /* Euler with u held; then d(t_{j+1}) by rotation, exact every 64 steps. */
         double e1n = e1 + DT * e2;
-        e2 = e2 + DT * ((f + 1.0 * u) + d);
+        e2 = e2 + DT * ((f + d) + 1.0 * u);
         e1 = e1n;
         long kk = j + 1;
         if (kk % ANCHOR == 0) {
@@ -218,7 +245,7 @@ static struct metrics run_scalar(enum law law, const struct consts *k) {
 
 /* ---------------------------------------------------------------- batch */
 static void run_batch(enum law law, const struct consts *k, struct metrics out[LANES]) {
-    double e1[LANES], e2[LANES], s[LANES], g[LANES], xi[LANES], num[LANES], u[LANES];
+    double e1[LANES], e2[LANES], s[LANES], g[LANES], xi[LANES], u[LANES];
     double j_u[LANES], j_peak[LANES], j_viol[LANES], iae[LANES], ise[LANES], peak_u[LANES];
     double tv[LANES], reach[LANES], pa[LANES], psq[LANES], pu[LANES], pv[LANES];
     long n_sat[LANES];
@@ -240,16 +267,22 @@ static void run_batch(enum law law, const struct consts *k, struct metrics out[L
             s[i] = law == NON_PPF ? e2[i] + C_SLOPE * e1[i]
                  : law == AS_WRITTEN ? e2[i] + C_SLOPE * (e1[i] / rho)
                  : e2[i] + C_SLOPE * xi[i];
-        for (int i = 0; i < LANES; i++) g[i] = gain(k, s[i]);
+        /* The inner law's polynomial for every lane (vectorised), then the lanes
+         * outside the tube (or past the polynomial's range) get the exact branch. */
+        for (int i = 0; i < LANES; i++) {
+            double z = s[i] * s[i], z2 = z * z;
+            g[i] = (k->gp[0] - k->gp[1] * z) + z2 * ((k->gp[2] - k->gp[3] * z) + k->gp[4] * z2);
+        }
+        for (int i = 0; i < LANES; i++)
+            if (fabs(s[i]) > EPS || !(s[i] * s[i] < 1.0 / 512.0)) g[i] = gain(k, s[i]);
         if (law == BARRIER)
-            for (int i = 0; i < LANES; i++) xi[i] = k->sqrt_pi_2 * exp(xi[i] * xi[i]) / rho;
+            for (int i = 0; i < LANES; i++) xi[i] = k->sqrt_pi_2 * exp_k(xi[i] * xi[i]) / rho;
         for (int i = 0; i < LANES; i++) {
             double f = k->fa * e2[i] - k->fb * e1[i], psi = e1[i] / rho;
             double sw = g[i] * (s[i] / (fabs(s[i]) + DELTA));
             double n = law == NON_PPF ? -f - C_SLOPE * e2[i] - sw
                      : law == AS_WRITTEN ? -f - c_rho * (e2[i] - rho_dot * psi) - sw
                      : -f - C_SLOPE * xi[i] * (e2[i] - rho_dot * psi) - sw;
-            num[i] = n;
             int sat = fabs(n) > U_MAX;
             u[i] = sat ? copysign(U_MAX, n) : n;
             n_sat[i] += sat;
@@ -275,7 +308,7 @@ static void run_batch(enum law law, const struct consts *k, struct metrics out[L
         for (int i = 0; i < LANES; i++) {
             double f = k->fa * e2[i] - k->fb * e1[i];
             double e1n = e1[i] + DT * e2[i];
-            e2[i] = e2[i] + DT * ((f + 1.0 * u[i]) + d);
+            e2[i] = e2[i] + DT * ((f + d) + 1.0 * u[i]);
             e1[i] = e1n;
         }
         long kk = j + 1;

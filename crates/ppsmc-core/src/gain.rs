@@ -88,6 +88,9 @@ pub struct HybridGain<T> {
     eps0_pow_gamma: T,
     /// Lambda sqrt(pi/2) for the Gaussian law (0 for the mixed-power law).
     gauss_scale: T,
+    /// The Taylor coefficients of Lambda sqrt(pi/2) e^{-z/2} in z = r^2 (degree 4),
+    /// scale included: [1, 1/2, 1/8, 1/48, 1/384] times `gauss_scale`.
+    gauss_poly: [T; 5],
 }
 
 impl<T: Real> HybridGainConfig<T> {
@@ -132,10 +135,12 @@ impl<T: Real> HybridGain<T> {
             InnerLaw::Gaussian { lambda } => lambda * (T::PI() / T::lit(2.0)).sqrt(),
             InnerLaw::MixedPower { .. } => T::zero(),
         };
+        let k = |d: f64| gauss_scale / T::lit(d);
         Ok(Self {
             cfg: c,
             eps0_pow_gamma: c.eps0.powf(c.gamma),
             gauss_scale,
+            gauss_poly: [gauss_scale, k(2.0), k(8.0), k(48.0), k(384.0)],
         })
     }
 
@@ -157,7 +162,23 @@ impl<T: Real> HybridGain<T> {
         let r = r.abs();
         match self.cfg.inner {
             InnerLaw::MixedPower { a, b, alpha } => a * r.powf(self.cfg.gamma) + b * r.powf(alpha),
-            InnerLaw::Gaussian { .. } => self.gauss_scale * exp_neg(r * r / T::lit(2.0)),
+            InnerLaw::Gaussian { .. } => self.gaussian(r * r),
+        }
+    }
+
+    /// Lambda sqrt(pi/2) e^{-z/2} for z = r^2 >= 0. Inside a thin tube (z < 2^-9) the
+    /// degree-4 Taylor polynomial in z (truncation z^5 / 3840 < 2^-57 relative),
+    /// evaluated in Estrin's form (the scale folded into the coefficients, two levels
+    /// of independent products instead of a chain of eight operations: it sits on the
+    /// loop's critical path, s -> G -> u); elsewhere `exp` itself.
+    #[inline]
+    fn gaussian(&self, z: T) -> T {
+        if z < T::lit(1.0 / 512.0) {
+            let [c0, c1, c2, c3, c4] = self.gauss_poly;
+            let z2 = z * z;
+            (c0 - c1 * z) + z2 * ((c2 - c3 * z) + c4 * z2)
+        } else {
+            self.gauss_scale * (-(z / T::lit(2.0))).exp()
         }
     }
 
@@ -176,18 +197,5 @@ impl<T: Real> HybridGain<T> {
                 region: Region::Inner,
             }
         }
-    }
-}
-
-/// e^{-q} for q >= 0. Inside a thin tube q = r^2/2 is tiny, where the degree-4 Taylor
-/// polynomial is within 1 ulp of `exp` (its truncation error q^5/120 < 2^-53 for
-/// q < 2^-10) and several times cheaper; elsewhere `exp` itself.
-#[inline]
-fn exp_neg<T: Real>(q: T) -> T {
-    if q < T::lit(1.0 / 1024.0) {
-        T::one()
-            - q * (T::one() - q * (T::lit(0.5) - q * (T::lit(1.0 / 6.0) - q * T::lit(1.0 / 24.0))))
-    } else {
-        (-q).exp()
     }
 }

@@ -44,6 +44,7 @@
 pub mod error;
 pub mod estimator;
 pub mod gain;
+mod kernels;
 pub mod law;
 pub mod paper;
 pub mod ppf;
@@ -66,8 +67,7 @@ pub mod prelude {
     pub use crate::gain::{GainEval, HybridGain, HybridGainConfig, InnerLaw, Region};
     pub use crate::law::{
         ControlOutput, Controller, FirstOrderPpf, Law, LawConfig, LawCore, LawKind, LawState,
-        LawVisitor,
-        Measurement, NonPpf, Oscillator, PpfAsWritten, PpfBarrier,
+        LawVisitor, Measurement, NonPpf, Oscillator, PpfAsWritten, PpfBarrier,
     };
     pub use crate::ppf::{ExpPpf, ExpPpfConfig, PerformanceFunction, PpfMemo};
     pub use crate::sign::SignFn;

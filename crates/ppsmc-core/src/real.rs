@@ -6,8 +6,9 @@ use num_traits::{Float, FloatConst};
 /// A real scalar: every item of the crate is generic over it, so the same controller
 /// runs in `f32` on a microcontroller and in `f64` on a desktop.
 ///
-/// The special functions come from `libm` (erf, erfc) and `statrs` (the inverse error
-/// functions, evaluated in `f64` and rounded for `f32`).
+/// The special functions come from `libm` (erf, erfc) and the crate's f64 kernels (the
+/// inverse error functions: statrs' rational approximations in Estrin's form, evaluated
+/// in `f64` and rounded for `f32`).
 pub trait Real: Float + FloatConst + Debug + Display + Default + Send + Sync + 'static {
     /// Converts an `f64` constant (rounded to nearest for `f32`).
     fn lit(x: f64) -> Self;
@@ -42,11 +43,11 @@ impl Real for f64 {
     }
     #[inline]
     fn erf_inv(self) -> Self {
-        statrs::function::erf::erf_inv(self)
+        crate::kernels::erf_inv(self)
     }
     #[inline]
     fn erfc_inv(self) -> Self {
-        statrs::function::erf::erfc_inv(self)
+        crate::kernels::erfc_inv(self)
     }
 }
 
@@ -69,10 +70,10 @@ impl Real for f32 {
     }
     #[inline]
     fn erf_inv(self) -> Self {
-        statrs::function::erf::erf_inv(f64::from(self)) as f32
+        crate::kernels::erf_inv(f64::from(self)) as f32
     }
     #[inline]
     fn erfc_inv(self) -> Self {
-        statrs::function::erf::erfc_inv(f64::from(self)) as f32
+        crate::kernels::erfc_inv(f64::from(self)) as f32
     }
 }

@@ -19,7 +19,7 @@ pub struct OutsideEnvelope {
 /// the boundary where erf_inv(x / rho) loses digits (docs/paper-notes.md#default-xi-from-x). For |x| < rho/2 it
 /// uses erf_inv(x / rho) directly: there the margin form would lose relative precision
 /// instead (m is close to 1, and xi ~ (sqrt(pi)/2)(1 - m) cancels).
-#[inline]
+#[inline(always)]
 pub fn xi_from_x<T: Real>(x: T, rho: T) -> Result<T, OutsideEnvelope> {
     let ax = x.abs();
     let gap = rho - ax;
@@ -28,6 +28,9 @@ pub fn xi_from_x<T: Real>(x: T, rho: T) -> Result<T, OutsideEnvelope> {
         return Err(OutsideEnvelope {
             ratio: if ratio.is_finite() { ratio } else { f64::MAX },
         });
+    }
+    if T::epsilon() < T::lit(1e-10) {
+        return xi_f64(x.to_f64_exact(), rho.to_f64_exact(), gap.to_f64_exact()).map(T::lit);
     }
     if ax < rho / T::lit(2.0) {
         // |x / rho| < 1/2: erf_inv is finite and relatively accurate there.
@@ -40,6 +43,29 @@ pub fn xi_from_x<T: Real>(x: T, rho: T) -> Result<T, OutsideEnvelope> {
         return Err(OutsideEnvelope { ratio: 1.0 });
     }
     Ok(if x < T::zero() { -mag } else { mag })
+}
+
+/// [`xi_from_x`] in f64 for 0 < gap = rho - |x| (finite x, rho): the same two forms,
+/// through one inlined copy of the inverse error function's kernel, erfinv(p) with
+/// p = |x| / rho and q = 1 - p, or in the margin form p = 1 - m and q = m (what
+/// erf_inv and erfc_inv do inside).
+#[inline(always)]
+fn xi_f64(x: f64, rho: f64, gap: f64) -> Result<f64, OutsideEnvelope> {
+    let ax = x.abs();
+    let margin = !(ax < rho / 2.0);
+    let (p, q) = if margin {
+        let m = gap / rho;
+        (1.0 - m, m)
+    } else {
+        let y = ax / rho;
+        (y, 1.0 - y)
+    };
+    // p = 0 (x = 0) gives 0, as erf_inv(0) does.
+    let mag = crate::kernels::erf_inv_impl(p, q, 1.0);
+    if margin && !mag.is_finite() {
+        return Err(OutsideEnvelope { ratio: 1.0 });
+    }
+    Ok(if x < 0.0 { -mag } else { mag })
 }
 
 /// Psi(xi) = erf(xi) (the paper's Psi).
@@ -59,7 +85,18 @@ pub fn psi_prime<T: Real>(xi: T) -> T {
 /// [`inv_chi`] where the reciprocal is wanted.
 #[inline]
 pub fn chi<T: Real>(xi: T, rho: T) -> T {
-    (T::PI().sqrt() / T::lit(2.0)) * (xi * xi).exp() / rho
+    (T::PI().sqrt() / T::lit(2.0)) * exp(xi * xi) / rho
+}
+
+/// e^x: in f64 the crate's inline kernel (no call on the barrier law's path; within an
+/// ulp or so of `exp`), in f32 the library's.
+#[inline(always)]
+fn exp<T: Real>(x: T) -> T {
+    if T::epsilon() < T::lit(1e-10) {
+        T::lit(crate::kernels::exp(x.to_f64_exact()))
+    } else {
+        x.exp()
+    }
 }
 
 /// 1 / chi = (2 / sqrt(pi)) rho e^{-xi^2}, computed directly so it never overflows

@@ -26,13 +26,15 @@ pub trait Plant {
     fn order(&self) -> Order;
     /// The drift f and the input gain g at time t and state x.
     fn model(&self, t: f64, x: &State) -> (f64, f64);
-    /// The state derivative for input u and disturbance d.
+    /// The state derivative for input u and disturbance d: (f + d) + g u, the command
+    /// added last (it is the last value of a step to be known, so the next state waits
+    /// for one addition after it, not two).
     #[inline]
     fn deriv(&self, t: f64, x: &State, u: f64, d: f64) -> State {
         let (f, g) = self.model(t, x);
         match self.order() {
-            Order::First => [f + g * u + d, 0.0],
-            Order::Second => [x[1], f + g * u + d],
+            Order::First => [(f + d) + g * u, 0.0],
+            Order::Second => [x[1], (f + d) + g * u],
         }
     }
 }

@@ -1,0 +1,324 @@
+//! f64 kernels of the functions on the barrier law's path: the inverse error functions
+//! (the rational approximations of Boost, as statrs 0.19 has them, evaluated in
+//! Estrin's form) and the exponential (range reduction by ln 2 and a degree-13 Taylor
+//! polynomial in Estrin's form). Estrin's form evaluates the same polynomial as
+//! Horner's rule with about half the dependent operations (log2 of the degree levels of
+//! independent products), which is what the simulation loop waits for: the loop is
+//! bound by the chain e1 -> xi -> chi -> u -> e1, not by the number of operations.
+//! The rounding differs from Horner's in the last bit or so; the accuracy is the same
+//! (tests/transform.rs bounds the margin form near the boundary in ulps).
+//!
+//! No branches beyond the range selection of the rational approximations, no tables,
+//! no calls: the compiler keeps the loop's values in registers around them. The
+//! logarithm, square root and far exponential are `num_traits::Float`'s (the standard
+//! library's with the `std` feature, `libm` without), as statrs calls them.
+
+use num_traits::Float;
+
+/// The polynomial c[0] + c[1] z + ... + c[N-1] z^(N-1) in Estrin's form: pairs
+/// (c[2i] + c[2i+1] z), combined with z^2, z^4 and z^8 (written out for the sizes the
+/// kernels use; any other size falls back to Horner's rule).
+#[inline(always)]
+fn estrin<const N: usize>(z: f64, c: &[f64; N]) -> f64 {
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    // The first eight coefficients (p0..p7 with zeros beyond N).
+    let low8 = |c0: f64, c1: f64, c2: f64, c3: f64, c4: f64, c5: f64, c6: f64, c7: f64| {
+        ((c0 + c1 * z) + z2 * (c2 + c3 * z)) + z4 * ((c4 + c5 * z) + z2 * (c6 + c7 * z))
+    };
+    match c.as_slice() {
+        &[c0, c1, c2, c3, c4, c5, c6] => {
+            ((c0 + c1 * z) + z2 * (c2 + c3 * z)) + z4 * ((c4 + c5 * z) + z2 * c6)
+        }
+        &[c0, c1, c2, c3, c4, c5, c6, c7] => low8(c0, c1, c2, c3, c4, c5, c6, c7),
+        &[c0, c1, c2, c3, c4, c5, c6, c7, c8] => {
+            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * c8
+        }
+        &[c0, c1, c2, c3, c4, c5, c6, c7, c8, c9] => {
+            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * (c8 + c9 * z)
+        }
+        &[c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10] => {
+            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * ((c8 + c9 * z) + z2 * c10)
+        }
+        &[c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11] => {
+            low8(c0, c1, c2, c3, c4, c5, c6, c7)
+                + (z4 * z4) * ((c8 + c9 * z) + z2 * (c10 + c11 * z))
+        }
+        &[c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11, c12, c13] => {
+            low8(c0, c1, c2, c3, c4, c5, c6, c7)
+                + (z4 * z4) * (((c8 + c9 * z) + z2 * (c10 + c11 * z)) + z4 * (c12 + c13 * z))
+        }
+        _ => c.iter().rev().fold(0.0, |acc, v| acc * z + v),
+    }
+}
+
+/// Boost's erf_inv_impl(p, q, s) (statrs 0.19): erfinv of p = 1 - q, times s.
+#[inline(always)]
+pub(crate) fn erf_inv_impl(p: f64, q: f64, s: f64) -> f64 {
+    let result = if p <= 0.5 {
+        let y = 0.0891314744949340820313;
+        let g = p * (p + 10.0);
+        let r = estrin(p, &AN) / estrin(p, &AD);
+        g * y + g * r
+    } else if q >= 0.25 {
+        let y = 2.249481201171875;
+        let g = Float::sqrt(-2.0 * Float::ln(q));
+        let xs = q - 0.25;
+        let r = estrin(xs, &BN) / estrin(xs, &BD);
+        g / (y + r)
+    } else {
+        tail(q)
+    };
+    s * result
+}
+
+/// The tail q < 1/4 of [`erf_inv_impl`] (the margin form near the envelope's boundary).
+#[inline(never)]
+fn tail(q: f64) -> f64 {
+    let x = Float::sqrt(-Float::ln(q));
+    let (y, r) = if x < 3.0 {
+        let xs = x - 1.125;
+        (0.807220458984375, estrin(xs, &CN) / estrin(xs, &CD))
+    } else if x < 6.0 {
+        let xs = x - 3.0;
+        (0.93995571136474609375, estrin(xs, &DN) / estrin(xs, &DD))
+    } else if x < 18.0 {
+        let xs = x - 6.0;
+        (0.98362827301025390625, estrin(xs, &EN) / estrin(xs, &ED))
+    } else if x < 44.0 {
+        let xs = x - 18.0;
+        (0.99714565277099609375, estrin(xs, &FN) / estrin(xs, &FD))
+    } else {
+        let xs = x - 44.0;
+        (0.99941349029541015625, estrin(xs, &GN) / estrin(xs, &GD))
+    };
+    y * x + r * x
+}
+
+/// The inverse error function on (-1, 1) (+-inf at +-1 and beyond, NaN for NaN).
+#[inline(always)]
+pub(crate) fn erf_inv(x: f64) -> f64 {
+    if x == 0.0 {
+        0.0
+    } else if x >= 1.0 {
+        f64::INFINITY
+    } else if x <= -1.0 {
+        f64::NEG_INFINITY
+    } else if x < 0.0 {
+        erf_inv_impl(-x, 1.0 + x, -1.0)
+    } else if x > 0.0 {
+        erf_inv_impl(x, 1.0 - x, 1.0)
+    } else {
+        f64::NAN
+    }
+}
+
+/// The inverse complementary error function on (0, 2) (+inf at 0 and below, -inf at 2
+/// and beyond, NaN for NaN).
+#[inline(always)]
+pub(crate) fn erfc_inv(x: f64) -> f64 {
+    if x <= 0.0 {
+        f64::INFINITY
+    } else if x >= 2.0 {
+        f64::NEG_INFINITY
+    } else if x > 1.0 {
+        erf_inv_impl(-1.0 + x, 2.0 - x, -1.0)
+    } else if x > 0.0 {
+        erf_inv_impl(1.0 - x, x, 1.0)
+    } else {
+        f64::NAN
+    }
+}
+
+/// 1/k! for k = 2..=13: e^r = 1 + (r + r^2 Q(r)) for |r| <= ln(2)/2 to within 4e-18
+/// relative (the degree-13 Taylor polynomial).
+const EXP_TAYLOR_Q: [f64; 12] = [
+    0.5,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5040.0,
+    1.0 / 40320.0,
+    1.0 / 362880.0,
+    1.0 / 3628800.0,
+    1.0 / 39916800.0,
+    1.0 / 479001600.0,
+    1.0 / 6227020800.0,
+];
+
+/// e^x: x = n ln 2 + r with n = round(x / ln 2) (by the 1.5 2^52 shift, no call) and
+/// ln 2 split in two so that n ln2_hi is exact; e^r by [`EXP_TAYLOR_Q`]; times 2^n,
+/// built from its bits (|n| <= 1022 for |x| < 708). For |x| >= 708 (overflow to +inf,
+/// the subnormal range) and NaN, the library's `exp`.
+#[inline(always)]
+pub(crate) fn exp(x: f64) -> f64 {
+    const LOG2E: f64 = core::f64::consts::LOG2_E;
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    if !(x.abs() < 708.0) {
+        return exp_far(x);
+    }
+    let kf = x * LOG2E + SHIFT;
+    let n = kf - SHIFT;
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    // 1 + (e^r - 1): the small part first, so the one rounding of size 1 comes last.
+    let p = 1.0 + (r + (r * r) * estrin(r, &EXP_TAYLOR_Q));
+    // |n| <= 1022: 2^n is a normal number; n is the low bits of kf.
+    let k = (kf.to_bits() as i64).wrapping_sub(SHIFT.to_bits() as i64);
+    p * f64::from_bits(((k + 1023) as u64) << 52)
+}
+
+/// e^x for |x| >= 708 or NaN: the library's (rare: chi near overflow).
+#[cold]
+#[inline(never)]
+fn exp_far(x: f64) -> f64 {
+    Float::exp(x)
+}
+
+const AN: [f64; 8] = [
+    -0.000508781949658280665617,
+    -0.00836874819741736770379,
+    0.0334806625409744615033,
+    -0.0126926147662974029034,
+    -0.0365637971411762664006,
+    0.0219878681111168899165,
+    0.00822687874676915743155,
+    -0.00538772965071242932965,
+];
+const AD: [f64; 10] = [
+    1.0,
+    -0.970005043303290640362,
+    -1.56574558234175846809,
+    1.56221558398423026363,
+    0.662328840472002992063,
+    -0.71228902341542847553,
+    -0.0527396382340099713954,
+    0.0795283687341571680018,
+    -0.00233393759374190016776,
+    0.000886216390456424707504,
+];
+const BN: [f64; 9] = [
+    -0.202433508355938759655,
+    0.105264680699391713268,
+    8.37050328343119927838,
+    17.6447298408374015486,
+    -18.8510648058714251895,
+    -44.6382324441786960818,
+    17.445385985570866523,
+    21.1294655448340526258,
+    -3.67192254707729348546,
+];
+const BD: [f64; 9] = [
+    1.0,
+    6.24264124854247537712,
+    3.9713437953343869095,
+    -28.6608180499800029974,
+    -20.1432634680485188801,
+    48.5609213108739935468,
+    10.8268667355460159008,
+    -22.6436933413139721736,
+    1.72114765761200282724,
+];
+const CN: [f64; 11] = [
+    -0.131102781679951906451,
+    -0.163794047193317060787,
+    0.117030156341995252019,
+    0.387079738972604337464,
+    0.337785538912035898924,
+    0.142869534408157156766,
+    0.0290157910005329060432,
+    0.00214558995388805277169,
+    -0.679465575181126350155e-6,
+    0.285225331782217055858e-7,
+    -0.681149956853776992068e-9,
+];
+const CD: [f64; 8] = [
+    1.0,
+    3.46625407242567245975,
+    5.38168345707006855425,
+    4.77846592945843778382,
+    2.59301921623620271374,
+    0.848854343457902036425,
+    0.152264338295331783612,
+    0.01105924229346489121,
+];
+const DN: [f64; 9] = [
+    -0.0350353787183177984712,
+    -0.00222426529213447927281,
+    0.0185573306514231072324,
+    0.00950804701325919603619,
+    0.00187123492819559223345,
+    0.000157544617424960554631,
+    0.460469890584317994083e-5,
+    -0.230404776911882601748e-9,
+    0.266339227425782031962e-11,
+];
+const DD: [f64; 7] = [
+    1.0,
+    1.3653349817554063097,
+    0.762059164553623404043,
+    0.220091105764131249824,
+    0.0341589143670947727934,
+    0.00263861676657015992959,
+    0.764675292302794483503e-4,
+];
+const EN: [f64; 9] = [
+    -0.0167431005076633737133,
+    -0.00112951438745580278863,
+    0.00105628862152492910091,
+    0.000209386317487588078668,
+    0.149624783758342370182e-4,
+    0.449696789927706453732e-6,
+    0.462596163522878599135e-8,
+    -0.281128735628831791805e-13,
+    0.99055709973310326855e-16,
+];
+const ED: [f64; 7] = [
+    1.0,
+    0.591429344886417493481,
+    0.138151865749083321638,
+    0.0160746087093676504695,
+    0.000964011807005165528527,
+    0.275335474764726041141e-4,
+    0.282243172016108031869e-6,
+];
+const FN: [f64; 8] = [
+    -0.0024978212791898131227,
+    -0.779190719229053954292e-5,
+    0.254723037413027451751e-4,
+    0.162397777342510920873e-5,
+    0.396341011304801168516e-7,
+    0.411632831190944208473e-9,
+    0.145596286718675035587e-11,
+    -0.116765012397184275695e-17,
+];
+const FD: [f64; 7] = [
+    1.0,
+    0.207123112214422517181,
+    0.0169410838120975906478,
+    0.000690538265622684595676,
+    0.145007359818232637924e-4,
+    0.144437756628144157666e-6,
+    0.509761276599778486139e-9,
+];
+const GN: [f64; 8] = [
+    -0.000539042911019078575891,
+    -0.28398759004727721098e-6,
+    0.899465114892291446442e-6,
+    0.229345859265920864296e-7,
+    0.225561444863500149219e-9,
+    0.947846627503022684216e-12,
+    0.135880130108924861008e-14,
+    -0.348890393399948882918e-21,
+];
+const GD: [f64; 7] = [
+    1.0,
+    0.0845746234001899436914,
+    0.00282092984726264681981,
+    0.468292921940894236786e-4,
+    0.399968812193862100054e-6,
+    0.161809290887904476097e-8,
+    0.231558608310259605225e-11,
+];
