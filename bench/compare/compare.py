@@ -12,6 +12,10 @@ trapezoid rule on the grid. Two laws: the non-PPF baseline (s = e2 + c e1) and t
 PPF-aware law as written (s = e2 + c e1 / rho(t)).
 
 Implementations:
+  C        bench/compare/c/paper_loop.c built with the system C compiler at -O3: the
+           same map with ppsmc's arithmetic, one run at a time and 8 runs stepped
+           together as arrays (bench/compare/run_c.sh times it against `ppsmc bench`
+           for all three laws);
   python   a plain Python loop (math module), metrics accumulated online;
   numpy    N loops stepped together as NumPy arrays (all lanes start from the paper's
            e(0), so every lane does the work of one paper run); seconds per run =
@@ -285,6 +289,32 @@ def run_ppsmc(quick: bool) -> tuple[dict, dict | None]:
     return runs, cli
 
 
+# ---------------------------------------------------------------- hand-written C
+C_SRC = Path(__file__).with_name("c") / "paper_loop.c"
+# The C loop does ppsmc's arithmetic operation for operation; only the sine's exact
+# anchors come from glibc's sin/cos instead of the libm crate's sincos (last-bit
+# differences; measured <= 7.2e-16 relative, on the chattering index).
+TOL_C = 1e-12
+
+
+def run_c(law: str, mode: str, quick: bool) -> tuple[float, dict] | None:
+    """bench/compare/c/paper_loop.c at -O3 (scalar, or 8 runs as arrays): seconds per
+    run (its own median over 21 repeats) and its metrics; None without a C compiler."""
+    exe = Path(os.environ.get("TMPDIR", "/tmp")) / "ppsmc_paper_loop"
+    if not exe.exists() or exe.stat().st_mtime < C_SRC.stat().st_mtime:
+        b = sh([os.environ.get("CC", "cc"), "-O3", "-ffp-contract=off", "-o", str(exe), str(C_SRC), "-lm"])
+        if b.returncode != 0:
+            print(f"note: no C build ({b.stderr.strip()[:120]})")
+            return None
+    p = sh([str(exe), mode, law, "210" if quick else "2100"])
+    if p.returncode != 0:
+        return None
+    out = json.loads(p.stdout)
+    if not out["lanes_agree"]:
+        sys.exit(f"C {mode} {law}: the lanes disagree")
+    return out["ns_per_step"] * N_STEPS * 1e-9, out
+
+
 # ---------------------------------------------------------------- harness
 def timed(fn, repeats: int, warmup: bool = False):
     times, out = [], None
@@ -330,6 +360,12 @@ def main() -> None:
         nthr = runs[law]["threads"]
         rows.append(("ppsmc, 1 thread", law, s1, True, 0.0))
         rows.append((f"ppsmc, {nthr} threads", law, sn, True, 0.0))
+
+        for mode, label in (("scalar", "C loop -O3"), ("batch", "C, 8 runs as arrays (per run)")):
+            got = run_c(law, mode, quick)
+            if got is not None:
+                ok, err = check(ref, got[1], TOL_C)
+                rows.append((label, law, got[0], ok, err))
 
         print(f"[{law}] plain Python loop ...", flush=True)
         s, m = timed(lambda: run_python(law), 3 if quick else 5)

@@ -13,6 +13,9 @@
 //! logarithm, square root and far exponential are `num_traits::Float`'s (the standard
 //! library's with the `std` feature, `libm` without), as statrs calls them.
 
+// The coefficients are Boost's, digit for digit (as statrs has them).
+#![allow(clippy::excessive_precision, clippy::unreadable_literal)]
+
 use num_traits::Float;
 
 /// The polynomial c[0] + c[1] z + ... + c[N-1] z^(N-1) in Estrin's form: pairs
@@ -26,25 +29,25 @@ fn estrin<const N: usize>(z: f64, c: &[f64; N]) -> f64 {
     let low8 = |c0: f64, c1: f64, c2: f64, c3: f64, c4: f64, c5: f64, c6: f64, c7: f64| {
         ((c0 + c1 * z) + z2 * (c2 + c3 * z)) + z4 * ((c4 + c5 * z) + z2 * (c6 + c7 * z))
     };
-    match c.as_slice() {
-        &[c0, c1, c2, c3, c4, c5, c6] => {
+    match *c.as_slice() {
+        [c0, c1, c2, c3, c4, c5, c6] => {
             ((c0 + c1 * z) + z2 * (c2 + c3 * z)) + z4 * ((c4 + c5 * z) + z2 * c6)
         }
-        &[c0, c1, c2, c3, c4, c5, c6, c7] => low8(c0, c1, c2, c3, c4, c5, c6, c7),
-        &[c0, c1, c2, c3, c4, c5, c6, c7, c8] => {
+        [c0, c1, c2, c3, c4, c5, c6, c7] => low8(c0, c1, c2, c3, c4, c5, c6, c7),
+        [c0, c1, c2, c3, c4, c5, c6, c7, c8] => {
             low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * c8
         }
-        &[c0, c1, c2, c3, c4, c5, c6, c7, c8, c9] => {
+        [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9] => {
             low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * (c8 + c9 * z)
         }
-        &[c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10] => {
+        [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10] => {
             low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * ((c8 + c9 * z) + z2 * c10)
         }
-        &[c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11] => {
+        [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11] => {
             low8(c0, c1, c2, c3, c4, c5, c6, c7)
                 + (z4 * z4) * ((c8 + c9 * z) + z2 * (c10 + c11 * z))
         }
-        &[c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11, c12, c13] => {
+        [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11, c12, c13] => {
             low8(c0, c1, c2, c3, c4, c5, c6, c7)
                 + (z4 * z4) * (((c8 + c9 * z) + z2 * (c10 + c11 * z)) + z4 * (c12 + c13 * z))
         }
