@@ -201,8 +201,8 @@ static struct metrics run_scalar(enum law law, const struct consts *k) {
             double xi = xi_from_x(e1, rho), psi = e1 / rho;
             s = e2 + C_SLOPE * xi;
             g = gain(k, s);
-            double chi = k->sqrt_pi_2 * exp_k(xi * xi) / rho;
-            num = -f - C_SLOPE * chi * (e2 - rho_dot * psi) - g * (s / (fabs(s) + DELTA));
+            double c_chi = (C_SLOPE * k->sqrt_pi_2 / rho) * exp_k(xi * xi);
+            num = -f - c_chi * (e2 - rho_dot * psi) - g * (s / (fabs(s) + DELTA));
         }
         int sat = fabs(num) > U_MAX;
         double u = sat ? copysign(U_MAX, num) : num;
@@ -276,13 +276,13 @@ static void run_batch(enum law law, const struct consts *k, struct metrics out[L
         for (int i = 0; i < LANES; i++)
             if (fabs(s[i]) > EPS || !(s[i] * s[i] < 1.0 / 512.0)) g[i] = gain(k, s[i]);
         if (law == BARRIER)
-            for (int i = 0; i < LANES; i++) xi[i] = k->sqrt_pi_2 * exp_k(xi[i] * xi[i]) / rho;
+            for (int i = 0; i < LANES; i++) xi[i] = (C_SLOPE * k->sqrt_pi_2 / rho) * exp_k(xi[i] * xi[i]);
         for (int i = 0; i < LANES; i++) {
             double f = k->fa * e2[i] - k->fb * e1[i], psi = e1[i] / rho;
             double sw = g[i] * (s[i] / (fabs(s[i]) + DELTA));
             double n = law == NON_PPF ? -f - C_SLOPE * e2[i] - sw
                      : law == AS_WRITTEN ? -f - c_rho * (e2[i] - rho_dot * psi) - sw
-                     : -f - C_SLOPE * xi[i] * (e2[i] - rho_dot * psi) - sw;
+                     : -f - xi[i] * (e2[i] - rho_dot * psi) - sw;
             int sat = fabs(n) > U_MAX;
             u[i] = sat ? copysign(U_MAX, n) : n;
             n_sat[i] += sat;

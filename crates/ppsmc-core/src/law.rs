@@ -16,7 +16,7 @@ use crate::error::{ConfigError, Param, StepError, finite, positive};
 use crate::gain::{HybridGain, HybridGainConfig, Region};
 use crate::ppf::{PerformanceFunction, PpfMemo};
 use crate::sign::SignFn;
-use crate::transform::{chi, inv_chi, xi_from_x};
+use crate::transform::{chi_scale, exp_sq, inv_chi, xi_from_x};
 
 /// What a law is given at each step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -485,8 +485,10 @@ impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfBarrier<T, P> {
         let (rho, rho_dot, xi, psi) = on_envelope(&self.core, &self.ppf, state, m)?;
         let s = m.e2 + self.c * xi;
         let g = self.core.gain.eval(s);
-        let num =
-            -m.f - self.c * chi(xi, rho) * (m.e2 - rho_dot * psi) - g.gain * self.core.sign.eval(s);
+        // c chi = (c sqrt(pi) / (2 rho)) e^{xi^2}: the factor of rho is formed from rho
+        // alone, so the step waits for xi -> e^{xi^2} -> one product, not a division.
+        let c_chi = chi_scale(self.c, rho) * exp_sq(xi);
+        let num = -m.f - c_chi * (m.e2 - rho_dot * psi) - g.gain * self.core.sign.eval(s);
         self.core
             .finish(state, m, num, s, Some(xi), (rho, rho_dot), g)
     }

@@ -88,6 +88,20 @@ pub fn chi<T: Real>(xi: T, rho: T) -> T {
     (T::PI().sqrt() / T::lit(2.0)) * exp(xi * xi) / rho
 }
 
+/// k sqrt(pi) / (2 rho): with [`exp_sq`], k chi(xi, rho) = chi_scale(k, rho)
+/// exp_sq(xi), the factor of rho apart from the factor of xi (the barrier law forms the
+/// first from rho before xi is known).
+#[inline(always)]
+pub(crate) fn chi_scale<T: Real>(k: T, rho: T) -> T {
+    k * (T::PI().sqrt() / T::lit(2.0)) / rho
+}
+
+/// e^{xi^2}, as [`chi`] computes it.
+#[inline(always)]
+pub(crate) fn exp_sq<T: Real>(xi: T) -> T {
+    exp(xi * xi)
+}
+
 /// e^x: in f64 the crate's inline kernel (no call on the barrier law's path; within an
 /// ulp or so of `exp`), in f32 the library's.
 #[inline(always)]
