@@ -20,7 +20,8 @@
  *           compiler vectorises it); all lanes start from e(0), so each lane does the
  *           work of one paper run and every lane must give the scalar run's metrics.
  *
- * Usage: paper_loop scalar|batch LAW RUNS   (prints one JSON object)
+ * Usage: paper_loop scalar|batch LAW RUNS   (RUNS: at most this many runs per timed
+ *        repeat; prints one JSON object)
  * Build: cc -O3 -ffp-contract=off paper_loop.c -lm   (bench/compare/run_c.sh)
  */
 #include <math.h>
@@ -165,6 +166,20 @@ static inline double gain(const struct consts *k, double s) {
     return k->gscale * exp(-(z / 2.0));
 }
 
+/* d(t_kk) = 0.25 sin(10 t_kk) on the grid (ppsmc_sim::disturbance::SineGrid): (sin,
+ * cos) advanced by the rotation through omega dt, recomputed exactly every 64 steps. */
+static inline double next_d(const struct consts *k, long kk, double *s_sin, double *c_sin) {
+    if (kk % ANCHOR == 0) {
+        double th = D_OMEGA * ((double)kk * DT);
+        *s_sin = sin(th); *c_sin = cos(th);
+    } else {
+        double s0 = *s_sin, c0 = *c_sin;
+        *s_sin = s0 * k->cd + c0 * k->sd;
+        *c_sin = c0 * k->cd - s0 * k->sd;
+    }
+    return D_AMP * *s_sin;
+}
+
 struct metrics {
     double j_u, j_peak, j_viol, iae, ise, peak_u, tv, reach, duration;
     long n, n_sat;
@@ -228,16 +243,7 @@ static struct metrics run_scalar(enum law law, const struct consts *k) {
         double e1n = e1 + DT * e2;
         e2 = e2 + DT * ((f + d) + 1.0 * u);
         e1 = e1n;
-        long kk = j + 1;
-        if (kk % ANCHOR == 0) {
-            double th = D_OMEGA * ((double)kk * DT);
-            s_sin = sin(th); c_sin = cos(th);
-        } else {
-            double s0 = s_sin, c0 = c_sin;
-            s_sin = s0 * k->cd + c0 * k->sd;
-            c_sin = c0 * k->cd - s0 * k->sd;
-        }
-        d = D_AMP * s_sin;
+        d = next_d(k, j + 1, &s_sin, &c_sin);
     }
     m.duration = pt;
     return m;
@@ -311,16 +317,7 @@ static void run_batch(enum law law, const struct consts *k, struct metrics out[L
             e2[i] = e2[i] + DT * ((f + d) + 1.0 * u[i]);
             e1[i] = e1n;
         }
-        long kk = j + 1;
-        if (kk % ANCHOR == 0) {
-            double th = D_OMEGA * ((double)kk * DT);
-            s_sin = sin(th); c_sin = cos(th);
-        } else {
-            double s0 = s_sin, c0 = c_sin;
-            s_sin = s0 * k->cd + c0 * k->sd;
-            c_sin = c0 * k->cd - s0 * k->sd;
-        }
-        d = D_AMP * s_sin;
+        d = next_d(k, j + 1, &s_sin, &c_sin);
     }
     for (int i = 0; i < LANES; i++) {
         out[i] = (struct metrics){j_u[i], j_peak[i], j_viol[i], iae[i], ise[i], peak_u[i],
@@ -354,13 +351,24 @@ int main(int argc, char **argv) {
     struct consts k = make_consts();
     struct metrics m[LANES];
     volatile double sink = 0.0;
-    /* Repeats of a batch of runs; the median time per run-step. */
-    enum { REPEATS = 21 };
+    /* As `ppsmc bench` times: 51 repeats of a batch lasting about 2 ms (so that most
+     * repeats fit in one scheduler slice on a shared machine), the median time per
+     * run-step; at most RUNS runs (or batches of 8) per repeat. */
+    enum { REPEATS = 51 };
     double per[REPEATS];
-    long per_repeat = runs / REPEATS + 1;
+    double t0 = now();
+    for (int i = 0; i < 4; i++) {
+        if (batch) run_batch(law, &k, m);
+        else m[0] = run_scalar(law, &k);
+        sink += m[0].j_u;
+    }
+    double first = (now() - t0) / 4.0;
+    long per_repeat = (long)(2e-3 / (first > 1e-7 ? first : 1e-7));
+    if (per_repeat > runs) per_repeat = runs;
+    if (per_repeat < 1) per_repeat = 1;
     int lane_mismatch = 0;
     for (int r = 0; r < REPEATS; r++) {
-        double t0 = now();
+        t0 = now();
         for (long i = 0; i < per_repeat; i++) {
             if (batch) run_batch(law, &k, m);
             else m[0] = run_scalar(law, &k);

@@ -395,29 +395,29 @@ impl<P: Plant, D: Disturbance, R: Recorder> LawVisitor<f64> for Loop<'_, P, D, R
     fn visit<C: Controller<f64>>(self, law: &C) -> Stop {
         // The integrator is a constant of each copy of the loop (no test per step).
         if self.cfg.integrator == Integrator::Rk4 {
-            run_loop::<true, P, C, D, R>(self.plant, law, self.dist, self.x0, self.cfg, self.rec)
+            run_loop::<true, P, C, D, R>(self, law)
         } else {
-            run_loop::<false, P, C, D, R>(self.plant, law, self.dist, self.x0, self.cfg, self.rec)
+            run_loop::<false, P, C, D, R>(self, law)
         }
     }
 }
 
 /// The closed loop of [`simulate_into`] for one concrete law and integrator (`RK4`).
 #[inline]
-fn run_loop<const RK4: bool, P, C, D, R>(
-    plant: &P,
-    law: &C,
-    dist: &D,
-    x0: State,
-    cfg: &SimConfig,
-    rec: &mut R,
-) -> Stop
+fn run_loop<const RK4: bool, P, C, D, R>(lp: Loop<'_, P, D, R>, law: &C) -> Stop
 where
     P: Plant,
     C: Controller<f64>,
     D: Disturbance,
     R: Recorder,
 {
+    let Loop {
+        plant,
+        dist,
+        x0,
+        cfg,
+        rec,
+    } = lp;
     let n = cfg.steps();
     let dt = cfg.dt;
     rec.reserve(n + 1);
