@@ -66,6 +66,7 @@ pub fn sweep_table(
         out: tmp.path().to_path_buf(),
         shard: None,
         threads,
+        resume: false,
     };
     let report = run_sweep(&sweep, &opts, progress)?;
     let csv_path = tmp.path().join("runs.csv");

@@ -64,6 +64,7 @@ fn main() -> ExitCode {
         shard: None,
         threads: arg("--threads").and_then(|t| t.parse().ok()),
         quiet: true,
+        ..Default::default()
     };
     let r = match run_sweep(&sweep, &opts) {
         Ok(r) => r,

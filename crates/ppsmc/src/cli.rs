@@ -130,6 +130,10 @@ pub enum Command {
         /// Never show the progress bar (it is shown only when stderr is a terminal).
         #[arg(long)]
         quiet: bool,
+        /// Continue an interrupted sweep from the chunks saved in OUT.partial/ (the
+        /// result is byte-identical to an uninterrupted run).
+        #[arg(long)]
+        resume: bool,
     },
     /// List the built-in scenarios and the shipped scenario and sweep files.
     List,
@@ -170,7 +174,10 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
                 || c.downcast_ref::<ppsmc_engine::Error>()
                     .is_some_and(ppsmc_engine::Error::is_input)
         });
-        let code = if input { 2 } else { 1 };
+        let stopped = error
+            .downcast_ref::<crate::interrupt::Stopped>()
+            .map(|s| s.code);
+        let code = stopped.unwrap_or(if input { 2 } else { 1 });
         Self { code, error }
     }
 }
@@ -231,12 +238,15 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             shard,
             threads,
             quiet,
+            resume,
         } => {
             let opts = crate::sweep_cmd::SweepOptions {
                 out,
                 shard,
                 threads: threads.map(usize::from),
                 quiet,
+                resume,
+                file: Some(file.clone()),
             };
             let r = crate::sweep_cmd::run(&file, &opts)?;
             let timing = Some((r.runs, r.seconds, r.threads));

@@ -6,6 +6,7 @@
 use crate::output::{write_atomic, write_json, write_trace};
 use crate::plots::{self, Series};
 use anyhow::{Context, Result};
+use ppsmc_engine::output::ResultFolder;
 use ppsmc_engine::falsify::{self, Case, FalsifyOptions, FalsifyReport};
 use ppsmc_sim::prelude::*;
 use std::path::Path;
@@ -85,8 +86,9 @@ pub fn run(scenario: &str, opts: &FalsifyOptions, out: Option<&Path>) -> Result<
     pb.finish_and_clear();
     let seconds = start.elapsed().as_secs_f64();
     print!("{}", render(&rep, seconds));
-    if let Some(dir) = out {
-        crate::output::create_out_dir(dir)?;
+    if let Some(out) = out {
+        let folder = ResultFolder::create(out, "falsify", &crate::interrupt::command_line())?;
+        let dir = folder.path();
         write_json(&dir.join("falsify.json"), &rep)?;
         let trace = falsify::trace_of(&scn, &rep);
         write_trace(&dir.join("trace.csv"), &trace)?;
@@ -112,7 +114,9 @@ pub fn run(scenario: &str, opts: &FalsifyOptions, out: Option<&Path>) -> Result<
             Order::Second => plots::second_order_figure(&dir.join("worst"), &meta, &series)?,
             Order::First => plots::first_order_figure(&dir.join("worst"), &meta, &series, &[])?,
         }
-        println!("  wrote {}", dir.display());
+        let text = ppsmc_engine::scenario::read_text(scenario)?;
+        folder.commit(Some(&ppsmc_engine::output::sha256_hex(text.as_bytes())))?;
+        println!("  wrote {}", out.display());
     }
     Ok(u8::from(rep.worst.left_envelope))
 }

@@ -6,6 +6,7 @@ pub mod check;
 pub mod check_cmd;
 pub mod cli;
 pub mod falsify_cmd;
+pub mod interrupt;
 pub use ppsmc_report::format;
 pub mod list;
 pub mod output;

@@ -20,6 +20,7 @@ fn reset_sigpipe() {}
 
 fn main() -> ExitCode {
     reset_sigpipe();
+    ppsmc::interrupt::install();
     let cli = ppsmc::cli::Cli::parse();
     match ppsmc::cli::run(cli) {
         Ok(code) => ExitCode::from(code),

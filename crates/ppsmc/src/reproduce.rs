@@ -8,6 +8,7 @@ use crate::format::{self, fmt3};
 use crate::output::{write_atomic, write_json, write_trace};
 use crate::plots::{self, Series};
 use anyhow::Result;
+use ppsmc_engine::output::ResultFolder;
 use ppsmc_engine::reproduce::{
     Claim, Finding, FirstOrderCase, GaussianTin, METRIC_NAMES, Reading, Reproduction, TubeRun,
     gain_pct, gap_pct, table_values,
@@ -22,15 +23,18 @@ pub use ppsmc_engine::reproduce::{
 /// The first lines of `table1.md` (left out where the report includes the table).
 const TABLE1_HEAD: &str = "# Table I: performance metrics under matched peak control\n\n";
 
-/// Runs everything and writes the files into `out`.
+/// Runs everything and writes the files into a new folder that replaces `out` as one
+/// unit (see [`ResultFolder`]).
 pub fn run(out: &Path) -> Result<()> {
-    crate::output::create_out_dir(out)?;
-    crate::output::create_out_dir(&out.join("traces"))?;
+    let folder = ResultFolder::create(out, "reproduce", &crate::interrupt::command_line())?;
+    let dir = folder.path();
+    crate::output::create_out_dir(&dir.join("traces"))?;
     let r = ppsmc_engine::reproduce::reproduce()?;
-    let md = write_table1(out, &r)?;
-    write_traces(out, &r)?;
-    write_figures(out, &r)?;
-    write_atomic(&out.join("report.md"), report_text(&r, &md).as_bytes())?;
+    let md = write_table1(dir, &r)?;
+    write_traces(dir, &r)?;
+    write_figures(dir, &r)?;
+    write_atomic(&dir.join("report.md"), report_text(&r, &md).as_bytes())?;
+    folder.commit(None)?;
     println!("\nThe paper's claims checked by this run (docs/paper-notes.md):");
     for (i, c) in r.claims.iter().enumerate() {
         println!(

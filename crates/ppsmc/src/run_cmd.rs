@@ -2,7 +2,9 @@
 //! initial condition, compared on the same plant and disturbance. The runs are
 //! [`ppsmc_engine::run`]'s; this command writes their files and prints the table.
 //!
-//! Files written into `DIR` (default `results/<scenario name>`), each atomically:
+//! Files written into `DIR` (default `results/<scenario name>`), built in a temporary
+//! folder beside it and swapped in as one unit with `manifest.json` (see
+//! [`ppsmc_engine::output::ResultFolder`]; no file of an earlier run survives):
 //!
 //! - `metrics.json`: `{"scenario": NAME, "controllers": {KEY: M}}`. KEY is the
 //!   controller's key in `[controllers]` for the first simulated initial condition and
@@ -32,7 +34,8 @@ use crate::output::{write_json, write_trace};
 use crate::plots::{self, Series};
 use crate::scenario::Scenario;
 use anyhow::Result;
-use ppsmc_engine::run::{RunOutput, stale_traces, trace_file_name};
+use ppsmc_engine::output::ResultFolder;
+use ppsmc_engine::run::{RunOutput, trace_file_name};
 use ppsmc_sim::prelude::*;
 use std::path::Path;
 
@@ -47,29 +50,29 @@ pub fn run(scenario: &str, out: Option<&Path>) -> Result<MetricsFile> {
     let out = out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| default_out(&scn));
-    run_scenario(&scn, &out)
+    let text = ppsmc_engine::scenario::read_text(scenario)?;
+    let fingerprint = ppsmc_engine::output::sha256_hex(text.as_bytes());
+    run_scenario(&scn, &out, Some(&fingerprint))
 }
 
-/// Runs a validated scenario, writes its files into `out` and prints the table.
-pub fn run_scenario(scn: &Scenario, out: &Path) -> Result<MetricsFile> {
-    crate::output::create_out_dir(out)?;
+/// Runs a validated scenario, writes its files into a new folder that replaces `out`
+/// as one unit ([`ResultFolder`]; `fingerprint` goes to its manifest) and prints the
+/// table.
+pub fn run_scenario(scn: &Scenario, out: &Path, fingerprint: Option<&str>) -> Result<MetricsFile> {
+    let folder = ResultFolder::create(out, "run", &crate::interrupt::command_line())?;
+    let dir = folder.path();
     let bar = crate::progress::Bar::new(false, "runs");
     let RunOutput { metrics, traces } = ppsmc_engine::run::run_scenario_with(scn, &bar)?;
     let written: Vec<String> = traces.iter().map(|(k, _)| trace_file_name(k)).collect();
     for ((_, trace), name) in traces.iter().zip(&written) {
-        write_trace(&out.join(name), trace)?;
+        write_trace(&dir.join(name), trace)?;
     }
-    write_json(&out.join("metrics.json"), &metrics)?;
-    let figure = write_figure(scn, out, &metrics, &traces)?;
+    write_json(&dir.join("metrics.json"), &metrics)?;
+    let figure = write_figure(scn, dir, &metrics, &traces)?;
+    folder.commit(fingerprint)?;
     print_table(&metrics);
     for n in &metrics.infeasible_initial {
         println!("  note: {n}");
-    }
-    for stale in stale_traces(out, &written) {
-        println!(
-            "  note: {stale} in {} is from an earlier run (this run did not write it)",
-            out.display()
-        );
     }
     println!(
         "\nWrote {} (metrics.json, trace_*.csv{})",

@@ -4,8 +4,11 @@
 
 use crate::plots;
 use crate::run_cmd::file_safe;
-use anyhow::Result;
-use ppsmc_engine::sweep::{self, Figure, FigureKind, Manifest, Shard, Summary, Sweep, SweepReport};
+use anyhow::{Context as _, Result};
+use ppsmc_engine::output::ResultFolder;
+use ppsmc_engine::sweep::{
+    self, Figure, FigureKind, Manifest, Shard, Summary, Sweep, SweepEnd, SweepReport,
+};
 use std::path::{Path, PathBuf};
 
 /// Options of `ppsmc sweep`.
@@ -19,6 +22,10 @@ pub struct SweepOptions {
     pub threads: Option<usize>,
     /// Never show the progress bar.
     pub quiet: bool,
+    /// Continue from the chunks an interrupted run saved in `OUT.partial/`.
+    pub resume: bool,
+    /// The sweep file as given (for the resume command printed on an interrupt).
+    pub file: Option<PathBuf>,
 }
 
 /// The default output folder: `results/<name>`, plus `/shard-K-of-N` when sharded.
@@ -34,17 +41,45 @@ fn default_out(name: &str, shard: Shard) -> PathBuf {
 /// Loads and runs a sweep file and draws its figure (see [`run_sweep`]).
 pub fn run(path: &Path, opts: &SweepOptions) -> Result<SweepReport> {
     let sweep = Sweep::load(path)?;
-    run_sweep(&sweep, opts)
+    let mut o = opts.clone();
+    o.file.get_or_insert_with(|| path.to_path_buf());
+    run_sweep(&sweep, &o)
 }
 
-/// Runs a validated sweep: its files, the notes and warnings on stderr, the figure.
+/// The progress bar, which also tells the engine when a signal asks it to stop.
+struct Listened<'a>(&'a crate::progress::Bar);
+
+impl sweep::Progress for Listened<'_> {
+    fn start(&self, runs: u64) {
+        sweep::Progress::start(self.0, runs);
+    }
+    fn advance(&self, runs: u64) {
+        sweep::Progress::advance(self.0, runs);
+    }
+    fn finish(&self) {
+        sweep::Progress::finish(self.0);
+    }
+    fn cancelled(&self) -> bool {
+        crate::interrupt::requested().is_some()
+    }
+}
+
+/// Runs a validated sweep into a [`ResultFolder`]: its files, the notes and warnings on
+/// stderr, the figures, then the commit. A signal stops it between chunks
+/// ([`crate::interrupt::Stopped`], with the resume command).
 pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
     let m = &sweep.manifest;
     let shard = opts.shard.unwrap_or(Shard::ALL);
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| default_out(&m.name, shard));
+    let engine_opts = sweep::SweepOptions {
+        out: opts
+            .out
+            .clone()
+            .unwrap_or_else(|| default_out(&m.name, shard)),
+        shard: opts.shard,
+        threads: opts.threads,
+        resume: opts.resume,
+    };
+    sweep::check_options(m, &engine_opts)?;
     if m.axes.is_empty() && m.monte_carlo.is_none() {
         eprintln!(
             "note: sweep `{}` has no [grid] axes and no [monte_carlo]: one run of controller \
@@ -52,16 +87,40 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
             m.name, m.controller
         );
     }
-    let engine_opts = sweep::SweepOptions {
-        out,
-        shard: opts.shard,
-        threads: opts.threads,
-    };
-    let r = sweep::run_sweep(
-        sweep,
-        &engine_opts,
-        &crate::progress::Bar::new(opts.quiet, "runs"),
+    let mut folder = ResultFolder::create(
+        &engine_opts.out,
+        "sweep",
+        &crate::interrupt::command_line(),
     )?;
+    let bar = crate::progress::Bar::new(opts.quiet, "runs");
+    let end = {
+        let _listening = crate::interrupt::Listening::start();
+        sweep::run_sweep_in(sweep, &engine_opts, &mut folder, &Listened(&bar))?
+    };
+    let r = match (end, crate::interrupt::requested()) {
+        (SweepEnd::Done(r), None) => r,
+        (SweepEnd::Done(r), Some(sig)) => {
+            return Err(stopped(sig, r.runs, r.runs, &engine_opts, opts).into());
+        }
+        (SweepEnd::Interrupted(i), sig) => {
+            return Err(stopped(sig.unwrap_or(2), i.saved, i.runs, &engine_opts, opts).into());
+        }
+    };
+    if r.resumed > 0 || r.recomputed_chunks > 0 {
+        eprintln!(
+            "note: resumed {} of {} runs from the saved chunks{}",
+            r.resumed,
+            r.runs,
+            if r.recomputed_chunks > 0 {
+                format!(
+                    "; {} saved chunk(s) failed their check and were simulated again",
+                    r.recomputed_chunks
+                )
+            } else {
+                String::new()
+            }
+        );
+    }
     if r.infeasible > 0 {
         eprintln!(
             "warning: {} of {} runs start outside the envelope (|e1(0)| >= rho0) and \
@@ -74,34 +133,76 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
         eprintln!("warning: no trace_{i}.csv: run {i} was not simulated");
     }
     if r.manifest.shard == [0, 1] {
-        draw_figures(&r.out, &r.manifest, &r.summary, Some(sweep));
+        draw_figures(folder.path(), &r.manifest, &r.summary, Some(sweep))?;
     }
-    Ok(r)
+    folder.commit(Some(&r.manifest.fingerprint))?;
+    Ok(*r)
+}
+
+/// The error of a stopped sweep: how many runs are saved and the resume command.
+fn stopped(
+    sig: i32,
+    saved: u64,
+    runs: u64,
+    eo: &sweep::SweepOptions,
+    opts: &SweepOptions,
+) -> crate::interrupt::Stopped {
+    use crate::interrupt::shell_word;
+    let mut cmd = vec!["ppsmc".to_string(), "sweep".into()];
+    if let Some(f) = &opts.file {
+        cmd.push(shell_word(&f.to_string_lossy()));
+    }
+    cmd.extend(["--out".into(), shell_word(&eo.out.to_string_lossy())]);
+    if let Some(s) = eo.shard {
+        cmd.push(format!("--shard {}/{}", s.k, s.n));
+    }
+    if let Some(t) = eo.threads {
+        cmd.push(format!("--threads {t}"));
+    }
+    cmd.push("--resume".into());
+    let partial = sweep_partial(&eo.out);
+    crate::interrupt::Stopped {
+        code: u8::try_from(128 + sig).unwrap_or(130),
+        message: format!(
+            "interrupted by {}: {saved} of {runs} runs saved in {}; {} untouched\n  \
+             resume with: {}",
+            crate::interrupt::name(sig),
+            partial,
+            eo.out.display(),
+            cmd.join(" ")
+        ),
+    }
+}
+
+/// The chunks' folder beside `out`, for messages.
+fn sweep_partial(out: &Path) -> String {
+    ppsmc_engine::output::beside(out, ".partial")
+        .map(|p| p.display().to_string())
+        .unwrap_or_default()
 }
 
 /// Joins shard folders into `out` (see [`ppsmc_engine::sweep::merge`]) and draws the
 /// figure.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Summary> {
     let r = sweep::merge(dirs, out)?;
-    draw_figures(out, &r.manifest, &r.summary, None);
+    draw_figures(out, &r.manifest, &r.summary, None)?;
     Ok(r.summary)
 }
 
-/// Draws the summary figures (with the theory's threshold when the loaded `sweep` is
-/// at hand; a sweep without axes gets the J_peak histogram read back from `runs.csv`);
-/// one that cannot be drawn is a warning (the data files are already written).
-fn draw_figures(out: &Path, m: &Manifest, s: &Summary, sweep: Option<&Sweep>) {
+/// Draws the summary figures into `out` (with the theory's threshold when the loaded
+/// `sweep` is at hand; a sweep without axes gets the J_peak histogram read back from
+/// `runs.csv`); one that cannot be drawn is an error (exit 1: the folder is not
+/// committed, so no stale figure is left).
+fn draw_figures(out: &Path, m: &Manifest, s: &Summary, sweep: Option<&Sweep>) -> Result<()> {
     let mut figs = sweep::figures(m, s);
     if let Some(sw) = sweep {
         sweep::annotate(&mut figs, sw);
     }
     figs.extend(sweep::histogram(out, m, s));
     for f in figs {
-        if let Err(e) = draw(out, &f) {
-            eprintln!("warning: summary figure not written: {e:#}");
-            return;
-        }
+        draw(out, &f).with_context(|| format!("drawing the summary figure {}", f.stem))?;
     }
+    Ok(())
 }
 
 fn draw(out: &Path, f: &Figure) -> Result<()> {

@@ -228,23 +228,32 @@ fn an_unknown_function_is_named() {
 }
 
 #[test]
-fn stale_traces_from_an_earlier_run_are_pointed_out() {
+fn a_folder_of_other_files_is_not_replaced_and_a_result_folder_keeps_no_stale_trace() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("trace_old.csv"), "t\n0\n").unwrap();
     let text = concat!(paper_second_order!("st", "0.05"), paper_ppf_controller!());
     let f = write(dir.path(), "s.toml", text);
-    let r = bin()
-        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(r.status.success());
-    let text = String::from_utf8_lossy(&r.stdout);
-    assert!(text.contains("trace_old.csv"), "{text}");
-    assert!(text.contains("from an earlier run"), "{text}");
-    assert!(!text.contains("trace_ppf.csv in"), "{text}");
+    let run = || {
+        bin()
+            .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    // No manifest.json: not a ppsmc result folder, so it is not replaced (exit 2).
+    let r = run();
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("no ppsmc manifest.json"), "{err}");
     assert!(out.join("trace_old.csv").exists(), "it is not removed");
+    // A result folder is replaced whole: a file planted in it does not survive.
+    std::fs::remove_dir_all(&out).unwrap();
+    assert!(run().status.success());
+    std::fs::write(out.join("trace_old.csv"), "t\n0\n").unwrap();
+    assert!(run().status.success());
+    assert!(!out.join("trace_old.csv").exists());
+    assert!(out.join("trace_ppf.csv").exists());
 }
 
 #[test]

@@ -93,6 +93,16 @@
 //!   for one axis, a heat map of `plot.stat` for two; for three or more, one line figure
 //!   per axis (`summary_<k>.png`, aggregated over the other axes).
 //! - `trace_<index>.csv` for the runs listed in `traces`.
+//! - `manifest.json`: every other file with its size and SHA-256, the ppsmc version and
+//!   the sweep's fingerprint, written last.
+//!
+//! The folder is built beside `--out` and swapped in whole
+//! ([`crate::output::ResultFolder`], under the lock `OUT.lock`): no file of an earlier
+//! run survives, and an error or interrupt leaves the previous folder untouched. While
+//! the runs go, they are saved in chunks in `OUT.partial/` (`chunks`); a sweep stopped by
+//! [`Progress::cancelled`] (the binary: SIGINT, SIGTERM) or killed continues with
+//! [`SweepOptions::resume`] (`ppsmc sweep --resume`), byte-identical to an uninterrupted
+//! run. See docs/reliability.md.
 //!
 //! # Sharding on a cluster
 //!
@@ -122,9 +132,12 @@
 //! - `load`: [`Sweep::load`] / [`Sweep::from_text`], every rule of the file;
 //! - `record` and `runs_csv`: one run's [`Record`] and its `runs.csv` row;
 //! - `summary`: [`Summary`] (`summary.json`) and the figures' data ([`figures`]);
-//! - `run`: [`run_sweep`] (threads, shards, a [`Progress`] callback);
+//! - `chunks`: the saved chunks of `OUT.partial/` (checksummed; read by a resume);
+//! - `run`: [`run_sweep`] and [`run_sweep_in`] (threads, shards, a [`Progress`]
+//!   callback, resume);
 //! - `merge`: [`merge`] of shard folders.
 
+mod chunks;
 mod file;
 mod grid;
 mod load;
@@ -141,7 +154,10 @@ pub use file::{
 pub use load::Sweep;
 pub use merge::{MergeReport, merge};
 pub use record::{Record, StopCode};
-pub use run::{NoProgress, Progress, Shard, SweepOptions, SweepReport, run_sweep};
+pub use run::{
+    Interrupted, MAX_THREADS, NoProgress, Progress, Shard, SweepEnd, SweepOptions, SweepReport,
+    check_options, run_sweep, run_sweep_in,
+};
 pub use summary::{
     Agg, AxisValue, Figure, FigureKind, GridPoint, Group, HeatmapFigure, HistogramFigure,
     LineFigure, Summary, Worst, annotate, figures, histogram, key_words,

@@ -1,6 +1,9 @@
-//! Running a sweep: the runs of one shard in parallel batches, `runs.csv` streamed in
-//! run order, the traces asked for, `summary.json` and `sweep.json`.
+//! Running a sweep: the runs of one shard in parallel chunks, each saved in
+//! `OUT.partial/` as it completes (see `chunks`), then `runs.csv` from the chunks in run
+//! order, the traces asked for, `summary.json` and `sweep.json`, into a
+//! [`ResultFolder`].
 
+use super::chunks::Partial;
 use super::file::{E1Draw, Manifest, McDisturbance, McSpec};
 use super::load::{Point, Sweep};
 use super::record::{Record, StopCode};
@@ -8,14 +11,12 @@ use super::runs_csv;
 use super::summary::{Summary, summarize};
 use crate::error::{Error, Result};
 use crate::montecarlo::{DisturbanceDraw, Draw, Sampler};
-use crate::output::{create_out_dir, write_json, write_trace};
+use crate::output::{ResultFolder, beside, write_atomic, write_json, write_trace};
+use crate::scenario::ScenarioError;
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Runs simulated per parallel batch (rows are written after each batch).
-const BATCH: usize = 4096;
 
 /// `--shard K/N`: the runs i with i % N == K.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,15 +63,21 @@ impl std::str::FromStr for Shard {
 }
 
 /// How to run a sweep.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct SweepOptions {
-    /// Output folder (created if missing).
+    /// Output folder (created if missing; replaced as one unit, see
+    /// [`ResultFolder`]).
     pub out: PathBuf,
     /// Run only this shard (default: all runs).
     pub shard: Option<Shard>,
-    /// Worker threads (default: one per core).
+    /// Worker threads (default: one per core; 1 ..= [`MAX_THREADS`]).
     pub threads: Option<usize>,
+    /// Continue from the chunks saved in `OUT.partial/` by an interrupted run.
+    pub resume: bool,
 }
+
+/// At most this many worker threads (`--threads`).
+pub const MAX_THREADS: usize = 1024;
 
 /// Progress of a sweep, told from the worker threads.
 pub trait Progress: Sync {
@@ -80,6 +87,11 @@ pub trait Progress: Sync {
     fn advance(&self, runs: u64);
     /// After the last run (before the traces and the summary are written).
     fn finish(&self) {}
+    /// Whether to stop (asked between chunks; the chunks saved so far are kept for
+    /// `--resume`).
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// No progress reports.
@@ -111,27 +123,111 @@ pub struct SweepReport {
     pub infeasible: u64,
     /// Runs listed in `traces` (of this shard) with no trace: not simulated.
     pub untraced: Vec<u64>,
+    /// Runs taken from the chunks of an interrupted run (`--resume`).
+    pub resumed: u64,
+    /// Saved chunks that failed their check and were simulated again.
+    pub recomputed_chunks: u64,
     /// `sweep.json` as written (with the shard).
     pub manifest: Manifest,
     /// `summary.json` as written.
     pub summary: Summary,
 }
 
-/// Runs a validated sweep and writes `runs.csv`, the traces, `summary.json` and
-/// `sweep.json` into `opts.out` (figures are the caller's: see
-/// [`figures`](super::figures)).
+/// A sweep stopped by [`Progress::cancelled`]: its chunks are saved.
+#[derive(Debug, Clone)]
+pub struct Interrupted {
+    /// Runs saved in chunks (with those resumed).
+    pub saved: u64,
+    /// Runs of the shard.
+    pub runs: u64,
+    /// The folder of the saved chunks (`OUT.partial`).
+    pub partial: PathBuf,
+}
+
+/// How a sweep into a [`ResultFolder`] ended.
+#[derive(Debug, Clone)]
+pub enum SweepEnd {
+    /// Every file is written into the folder's temporary path; commit it.
+    Done(Box<SweepReport>),
+    /// Stopped; nothing is written into the folder (drop it).
+    Interrupted(Interrupted),
+}
+
+/// Runs a validated sweep into the folder `opts.out` as one unit: `runs.csv`, the
+/// traces, `summary.json`, `sweep.json`, `manifest.json` (no figures: the caller that
+/// draws them uses [`run_sweep_in`]).
 pub fn run_sweep(
     sweep: &Sweep,
     opts: &SweepOptions,
     progress: &dyn Progress,
 ) -> Result<SweepReport> {
+    let mut folder = ResultFolder::create(&opts.out, "sweep", "sweep (library call)")?;
+    match run_sweep_in(sweep, opts, &mut folder, progress)? {
+        SweepEnd::Done(r) => {
+            folder.commit(Some(&r.manifest.fingerprint))?;
+            Ok(*r)
+        }
+        SweepEnd::Interrupted(i) => Err(Error::Failed(format!(
+            "interrupted: {} of {} runs saved in {}",
+            i.saved,
+            i.runs,
+            i.partial.display()
+        ))),
+    }
+}
+
+/// Refuses `--threads` 0 or above [`MAX_THREADS`] and a sweep name that is not one
+/// plain file name (the default output folder is `results/<name>`).
+pub fn check_options(m: &Manifest, opts: &SweepOptions) -> Result<()> {
+    let err = |source: &str, key: Option<&str>, message: String| -> Error {
+        ScenarioError {
+            source_name: source.into(),
+            key: key.map(str::to_string),
+            line: None,
+            message,
+        }
+        .into()
+    };
+    if let Some(t) = opts.threads
+        && !(1..=MAX_THREADS).contains(&t)
+    {
+        return Err(err(
+            "--threads",
+            None,
+            format!("{t}: give 1 to {MAX_THREADS} worker threads (or leave it out: one per core)"),
+        ));
+    }
+    let n = &m.name;
+    if n.is_empty() || n.chars().all(|c| c == '.') || n.contains(['/', '\\', '\0']) {
+        return Err(err(
+            &format!("sweep `{n}`"),
+            Some("name"),
+            "a sweep name is one file name (no `/` or `\\`, not `.` or `..`): it names the \
+             folder results/<name>"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Runs a validated sweep, saving its runs in chunks in `OUT.partial/` beside the
+/// folder's target (read back with `opts.resume`), then writes `runs.csv`, the traces,
+/// `summary.json` and `sweep.json` into `folder.path()` and asks the folder to remove
+/// the chunks on commit. `opts.out` is not used (the folder's target is). Figures are
+/// the caller's (see [`figures`](super::figures)).
+pub fn run_sweep_in(
+    sweep: &Sweep,
+    opts: &SweepOptions,
+    folder: &mut ResultFolder,
+    progress: &dyn Progress,
+) -> Result<SweepEnd> {
+    check_options(&sweep.manifest, opts)?;
     let shard = opts.shard.unwrap_or(Shard::ALL);
-    let out = opts.out.clone();
     let mut m = sweep.manifest.clone();
-    create_out_dir(&out)?;
     let in_shard = shard.runs_of(m.runs_total);
     m.shard = [shard.k, shard.n];
     m.runs_in_shard = in_shard;
+    let partial = Partial::open(&beside(folder.target(), ".partial")?, &m, opts.resume)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
@@ -139,8 +235,13 @@ pub fn run_sweep(
     let threads = pool.current_num_threads();
     progress.start(in_shard);
     let t0 = Instant::now();
-    let recs = run_rows(sweep, &m, shard, &pool, &out, progress)?;
+    let saved = match run_chunks(sweep, &m, &partial, &pool, opts.resume, progress)? {
+        Ok(saved) => saved,
+        Err(i) => return Ok(SweepEnd::Interrupted(i)),
+    };
     progress.finish();
+    let out = folder.path().to_path_buf();
+    let recs = assemble(&m, &partial, &out)?;
     let seconds = t0.elapsed().as_secs_f64();
     let infeasible = recs
         .iter()
@@ -159,39 +260,66 @@ pub fn run_sweep(
         }
     }
     let summary = finish(&out, &m, &recs)?;
-    Ok(SweepReport {
-        out,
+    folder.remove_on_commit(partial.dir().to_path_buf());
+    Ok(SweepEnd::Done(Box::new(SweepReport {
+        out: folder.target().to_path_buf(),
         runs: in_shard,
         seconds,
         threads,
         infeasible,
         untraced,
+        resumed: saved.resumed,
+        recomputed_chunks: saved.recomputed,
         manifest: m,
         summary,
-    })
+    })))
 }
 
-/// Simulates the shard's runs in batches and streams `runs.csv` (a temporary file in
-/// `out`, renamed when complete); returns the records in run order.
-fn run_rows(
+/// What [`run_chunks`] found on disk.
+struct Saved {
+    resumed: u64,
+    recomputed: u64,
+}
+
+/// Simulates the chunks of the shard that are not saved yet (with `resume`: those not
+/// on disk or failing their check), saving each; `Err` when cancelled.
+fn run_chunks(
     sweep: &Sweep,
     m: &Manifest,
-    shard: Shard,
+    partial: &Partial,
     pool: &rayon::ThreadPool,
-    out: &Path,
+    resume: bool,
     progress: &dyn Progress,
-) -> Result<Vec<Record>> {
-    let total = m.runs_total;
-    let mut w = runs_csv::RowWriter::create(out, m)?;
-    let mut recs: Vec<Record> = Vec::with_capacity(m.runs_in_shard.min(1 << 20) as usize);
-    let mut next = shard.k;
-    let mut batch: Vec<u64> = Vec::with_capacity(BATCH);
-    while next < total {
-        batch.clear();
-        while next < total && batch.len() < BATCH {
-            batch.push(next);
-            next += shard.n;
+) -> Result<Result<Saved, Interrupted>> {
+    let shard = m.shard;
+    let mut saved = Saved {
+        resumed: 0,
+        recomputed: 0,
+    };
+    let mut done = 0;
+    let mut batch: Vec<u64> = Vec::new();
+    for c in 0..partial.chunks() {
+        let n = partial.runs_in(c);
+        if resume {
+            let on_disk = partial.path_exists(c);
+            if partial.read(m, c).is_some() {
+                saved.resumed += n;
+                done += n;
+                progress.advance(n);
+                continue;
+            }
+            saved.recomputed += u64::from(on_disk);
         }
+        if progress.cancelled() {
+            return Ok(Err(Interrupted {
+                saved: done,
+                runs: m.runs_in_shard,
+                partial: partial.dir().to_path_buf(),
+            }));
+        }
+        let first = shard[0] + c * partial.chunk_runs() * shard[1];
+        batch.clear();
+        batch.extend((0..n).map(|j| first + j * shard[1]));
         let res: Vec<Result<Record>> = pool.install(|| {
             batch
                 .par_iter()
@@ -202,13 +330,40 @@ fn run_rows(
                 })
                 .collect()
         });
-        for r in res {
-            let r = r?;
+        let recs = res.into_iter().collect::<Result<Vec<Record>>>()?;
+        partial.write(m, c, &recs)?;
+        done += n;
+    }
+    Ok(Ok(saved))
+}
+
+/// Writes `runs.csv` into `out` from the saved chunks in order and returns their
+/// records (for the summary).
+fn assemble(m: &Manifest, partial: &Partial, out: &Path) -> Result<Vec<Record>> {
+    let mut w = runs_csv::RowWriter::create(out, m)?;
+    let mut recs: Vec<Record> = Vec::with_capacity(m.runs_in_shard.min(1 << 20) as usize);
+    for c in 0..partial.chunks() {
+        let chunk = partial.read(m, c).ok_or_else(|| {
+            Error::Failed(format!(
+                "saved chunk {c} in {} changed while the sweep ran",
+                partial.dir().display()
+            ))
+        })?;
+        for r in chunk {
             w.write(&r)?;
             recs.push(r);
         }
     }
     w.finish()?;
+    // The row writer's temporary file is owner-only; runs.csv gets the permissions of
+    // the other result files (the umask's).
+    let (csv, json) = (out.join("runs.csv"), out.join("partial-mode-probe"));
+    write_atomic(&json, b"")?;
+    let mode = std::fs::metadata(&json).map(|m| m.permissions());
+    let _ = std::fs::remove_file(&json);
+    if let Ok(mode) = mode {
+        std::fs::set_permissions(&csv, mode).map_err(|e| Error::io(&csv, e))?;
+    }
     Ok(recs)
 }
 

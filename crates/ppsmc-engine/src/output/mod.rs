@@ -1,6 +1,17 @@
 //! Writing result files: one atomic writer (an exclusively created temporary file with a
 //! random name in the target's folder, then a rename), so a reader never sees a
-//! half-written file and a planted link at a predictable name is never followed.
+//! half-written file and a planted link at a predictable name is never followed; and
+//! whole result folders as one unit ([`ResultFolder`]: built aside, `manifest.json`
+//! last, swapped in; under the lock [`OutLock`]).
+
+mod folder;
+mod lock;
+
+pub use folder::{
+    FOLDER_FORMAT, FileEntry, FolderManifest, MANIFEST, ResultFolder, abort_pending, beside,
+    is_result_folder, sha256_hex,
+};
+pub use lock::OutLock;
 
 use crate::error::{Error, Result};
 use crate::scenario::ScenarioError;
