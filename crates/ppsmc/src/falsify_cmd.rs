@@ -6,8 +6,8 @@
 use crate::output::{write_atomic, write_json, write_trace};
 use crate::plots::{self, Series};
 use anyhow::{Context, Result};
-use ppsmc_engine::output::ResultFolder;
 use ppsmc_engine::falsify::{self, Case, FalsifyOptions, FalsifyReport};
+use ppsmc_engine::output::ResultFolder;
 use ppsmc_sim::prelude::*;
 use std::path::Path;
 use std::time::Instant;

@@ -87,23 +87,16 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
             m.name, m.controller
         );
     }
-    let mut folder = ResultFolder::create(
-        &engine_opts.out,
-        "sweep",
-        &crate::interrupt::command_line(),
-    )?;
+    let mut folder =
+        ResultFolder::create(&engine_opts.out, "sweep", &crate::interrupt::command_line())?;
     let bar = crate::progress::Bar::new(opts.quiet, "runs");
-    let end = {
-        let _listening = crate::interrupt::Listening::start();
-        sweep::run_sweep_in(sweep, &engine_opts, &mut folder, &Listened(&bar))?
-    };
-    let r = match (end, crate::interrupt::requested()) {
-        (SweepEnd::Done(r), None) => r,
-        (SweepEnd::Done(r), Some(sig)) => {
-            return Err(stopped(sig, r.runs, r.runs, &engine_opts, opts).into());
-        }
-        (SweepEnd::Interrupted(i), sig) => {
-            return Err(stopped(sig.unwrap_or(2), i.saved, i.runs, &engine_opts, opts).into());
+    // Until the commit, a signal stops the sweep cleanly (chunks kept, resume command).
+    let listening = crate::interrupt::Listening::start();
+    let r = match sweep::run_sweep_in(sweep, &engine_opts, &mut folder, &Listened(&bar))? {
+        SweepEnd::Done(r) => r,
+        SweepEnd::Interrupted(i) => {
+            let sig = crate::interrupt::requested().unwrap_or(2);
+            return Err(stopped(sig, i.saved, i.runs, &engine_opts, opts).into());
         }
     };
     if r.resumed > 0 || r.recomputed_chunks > 0 {
@@ -134,6 +127,12 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> Result<SweepReport> {
     }
     if r.manifest.shard == [0, 1] {
         draw_figures(folder.path(), &r.manifest, &r.summary, Some(sweep))?;
+    }
+    // From here a signal ends the process at once (the commit's renames finish first);
+    // one that came before is seen here (both flags are sequentially consistent).
+    drop(listening);
+    if let Some(sig) = crate::interrupt::requested() {
+        return Err(stopped(sig, r.runs, r.runs, &engine_opts, opts).into());
     }
     folder.commit(Some(&r.manifest.fingerprint))?;
     Ok(*r)

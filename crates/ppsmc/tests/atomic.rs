@@ -96,7 +96,10 @@ fn a_rerun_into_a_used_folder_leaves_no_file_of_the_earlier_run() {
     assert!(!o.join("trace_other.csv").exists());
     assert_eq!(names(&o), manifest_names(&o));
     // A sweep into the same folder: only the sweep's files.
-    succeeded(&ppsmc(d.path(), &["sweep", "s.toml", "--out", "o", "--quiet"]));
+    succeeded(&ppsmc(
+        d.path(),
+        &["sweep", "s.toml", "--out", "o", "--quiet"],
+    ));
     assert!(!o.join("metrics.json").exists() && o.join("trace_1.csv").exists());
     assert_eq!(names(&o), manifest_names(&o));
     // And the sha256 and sizes in the manifest are the files'.
@@ -115,7 +118,9 @@ fn a_rerun_into_a_used_folder_leaves_no_file_of_the_earlier_run() {
     }
     let names_beside = names(d.path());
     assert!(
-        !names_beside.iter().any(|n| n.starts_with(".o.") || n == "o.lock"),
+        !names_beside
+            .iter()
+            .any(|n| n.starts_with(".o.") || n == "o.lock"),
         "{names_beside:?}"
     );
 }
@@ -149,7 +154,10 @@ fn planted_links_never_lead_to_a_write_outside_out() {
     }
     symlink(victim.path(), o.join("traces")).expect("symlink");
     succeeded(&ppsmc(d.path(), &["run", "one.toml", "--out", "o"]));
-    succeeded(&ppsmc(d.path(), &["sweep", "s.toml", "--out", "o", "--quiet"]));
+    succeeded(&ppsmc(
+        d.path(),
+        &["sweep", "s.toml", "--out", "o", "--quiet"],
+    ));
     // Links beside it: the lock file and the saved chunks' folder are refused.
     symlink(&target, d.path().join("o.lock")).expect("symlink");
     let r = ppsmc(d.path(), &["run", "one.toml", "--out", "o"]);
@@ -158,7 +166,12 @@ fn planted_links_never_lead_to_a_write_outside_out() {
     std::fs::remove_file(d.path().join("o.lock")).expect("rm");
     symlink(victim.path(), d.path().join("o.partial")).expect("symlink");
     let r = ppsmc(d.path(), &["sweep", "s.toml", "--out", "o", "--quiet"]);
-    assert_eq!(r.status.code(), Some(2), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(
+        r.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
     std::fs::remove_file(d.path().join("o.partial")).expect("rm");
     // --out itself a link to the victim's folder: refused.
     symlink(victim.path(), d.path().join("l")).expect("symlink");
@@ -195,10 +208,16 @@ fn a_second_process_on_the_same_out_is_refused_naming_the_holder() {
     assert_eq!(r.status.code(), Some(1), "{err}");
     assert!(err.contains("in use"), "{err}");
     assert!(err.contains(&format!("pid {}", first.id())), "{err}");
-    assert!(err.contains("ppsmc sweep long.toml --out o --quiet"), "{err}");
+    assert!(
+        err.contains("ppsmc sweep long.toml --out o --quiet"),
+        "{err}"
+    );
     assert!(err.contains("on host ") && err.contains(" UTC"), "{err}");
     assert!(refused_in < Duration::from_secs(5), "refused at once");
-    assert!(!d.path().join("o").exists(), "the refused run wrote nothing");
+    assert!(
+        !d.path().join("o").exists(),
+        "the refused run wrote nothing"
+    );
 }
 
 #[test]
@@ -211,7 +230,10 @@ fn names_options_and_folders_that_would_write_elsewhere_are_refused_first() {
         let err = String::from_utf8_lossy(&r.stderr);
         assert_eq!(r.status.code(), Some(2), "{name}: {err}");
         assert!(err.contains("name"), "{err}");
-        assert!(!d.path().join("results").exists(), "{name}: nothing written");
+        assert!(
+            !d.path().join("results").exists(),
+            "{name}: nothing written"
+        );
     }
     for t in ["0", "5000"] {
         let r = ppsmc(d.path(), &["sweep", "s.toml", "--threads", t, "--out", "x"]);
@@ -258,8 +280,14 @@ fn a_write_that_fails_half_way_leaves_the_previous_folder_untouched() {
         .expect("sh runs");
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(1), "{err}");
-    assert!(err.contains("File too large") || err.contains("too large"), "{err}");
-    assert!(before == contents(&d.path().join("o")), "previous folder changed");
+    assert!(
+        err.contains("File too large") || err.contains("too large"),
+        "{err}"
+    );
+    assert!(
+        before == contents(&d.path().join("o")),
+        "previous folder changed"
+    );
     let beside = names(d.path());
     assert!(
         !beside.iter().any(|n| n.starts_with(".o.") || n == "o.lock"),

@@ -14,7 +14,10 @@ use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// A short-horizon copy of the paper's second-order scenario (0.25 s: fast in debug).
-const BASE: &str = concat!(paper_second_order!("short", "0.25"), paper_ppf_controller!());
+const BASE: &str = concat!(
+    paper_second_order!("short", "0.25"),
+    paper_ppf_controller!()
+);
 
 /// 4 x 1000 runs: chunks of 64 runs, about 1-3 s in a debug build.
 const SWEEP: &str = r#"name = "k"
@@ -50,7 +53,11 @@ struct Setup {
 impl Setup {
     fn new() -> Self {
         let dir = tempfile::tempdir().expect("temp dir");
-        for (n, t) in [("base.toml", BASE), ("sweep.toml", SWEEP), ("old.toml", OLD)] {
+        for (n, t) in [
+            ("base.toml", BASE),
+            ("sweep.toml", SWEEP),
+            ("old.toml", OLD),
+        ] {
             std::fs::write(dir.path().join(n), t).expect("write");
         }
         Self { dir }
@@ -83,7 +90,11 @@ fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
             if p.is_dir() {
                 stack.push(p);
             } else {
-                let rel = p.strip_prefix(dir).expect("prefix").to_string_lossy().into();
+                let rel = p
+                    .strip_prefix(dir)
+                    .expect("prefix")
+                    .to_string_lossy()
+                    .into();
                 m.insert(rel, std::fs::read(&p).expect("read"));
             }
         }
@@ -97,7 +108,12 @@ fn same_folder(a: &Path, b: &Path) {
     let (na, nb): (Vec<&String>, Vec<&String>) = (fa.keys().collect(), fb.keys().collect());
     assert_eq!(na, nb, "file names of {} and {}", a.display(), b.display());
     for (k, v) in &fa {
-        assert!(v == &fb[k], "{k} differs between {} and {}", a.display(), b.display());
+        assert!(
+            v == &fb[k],
+            "{k} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
     }
 }
 
@@ -178,7 +194,7 @@ fn sigint_sigterm_and_sigkill_then_resume_give_the_uninterrupted_folder() {
         wait_for_chunk(&s.p("out.partial"), t_ref * 3);
         // A seeded random point in the first half of the runs.
         let frac = (splitmix(&mut seed) % 1000) as f64 / 1000.0;
-        std::thread::sleep(t_ref.mul_f64(0.4 * frac));
+        std::thread::sleep(t_ref.mul_f64(0.25 * frac));
         if sig == "KILL" {
             child.kill().expect("SIGKILL");
         } else {
@@ -187,20 +203,37 @@ fn sigint_sigterm_and_sigkill_then_resume_give_the_uninterrupted_folder() {
         let o = child.wait_with_output().expect("wait");
         let err = String::from_utf8_lossy(&o.stderr).into_owned();
         assert_eq!(o.status.code(), code, "SIG{sig}: {err}");
-        assert!(before == files(&s.p("out")), "SIG{sig}: previous folder changed");
-        assert!(s.p("out.partial/partial.json").is_file(), "SIG{sig}: chunks kept");
+        assert!(
+            before == files(&s.p("out")),
+            "SIG{sig}: previous folder changed"
+        );
+        assert!(
+            s.p("out.partial/partial.json").is_file(),
+            "SIG{sig}: chunks kept"
+        );
         if code.is_some() {
             assert!(leftovers(s.dir.path(), "out").is_empty(), "SIG{sig}: {err}");
             assert!(err.contains("--resume"), "{err}");
             let cmd = err.split("resume with: ").nth(1).expect("resume command");
-            assert!(cmd.contains("--out") && cmd.trim_end().ends_with("--resume"), "{cmd}");
+            assert!(
+                cmd.contains("--out") && cmd.trim_end().ends_with("--resume"),
+                "{cmd}"
+            );
         }
-        let saved = if code.is_some() { Some(saved_runs(&err)) } else { None };
+        let saved = if code.is_some() {
+            Some(saved_runs(&err))
+        } else {
+            None
+        };
+        eprintln!("SIG{sig} at {frac:.3} of 0.25 t_ref = {t_ref:?}: saved {saved:?} runs");
         let r = s.run("sweep.toml", "out", &["--quiet", "--resume"]);
         succeeded(&r);
         let note = String::from_utf8_lossy(&r.stderr).into_owned();
         if let Some(n) = saved.filter(|&n| n > 0) {
-            assert!(note.contains(&format!("resumed {n} of 4000 runs")), "{note}");
+            assert!(
+                note.contains(&format!("resumed {n} of 4000 runs")),
+                "{note}"
+            );
         }
         same_folder(&s.p("ref"), &s.p("out"));
         assert!(!s.p("out.partial").exists());
@@ -220,14 +253,17 @@ fn interrupt(s: &Setup, out: &str) -> String {
     signal(child.id(), "INT");
     let o = child.wait_with_output().expect("wait");
     assert_eq!(o.status.code(), Some(130));
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    let saved = saved_runs(&err);
+    assert!((64..4000).contains(&saved), "stopped mid-way: {err}");
+    err
 }
 
 #[test]
 fn a_corrupt_saved_chunk_is_simulated_again_and_another_sweeps_chunks_are_refused() {
     let s = Setup::new();
     succeeded(&s.run("sweep.toml", "ref", &["--quiet"]));
-    interrupt(&s, "out");
+    let saved = saved_runs(&interrupt(&s, "out"));
     // Flip one digit in the first saved chunk: it fails its hash.
     let chunk = s.p("out.partial/chunk_000000.csv");
     let text = std::fs::read_to_string(&chunk).expect("chunk 0 saved");
@@ -241,12 +277,25 @@ fn a_corrupt_saved_chunk_is_simulated_again_and_another_sweeps_chunks_are_refuse
     let o = s.run("other.toml", "out", &["--quiet", "--resume"]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("another sweep") && err.contains("fingerprint"), "{err}");
-    assert!(s.p("out.partial/partial.json").is_file(), "refusal keeps the chunks");
+    assert!(
+        err.contains("another sweep") && err.contains("fingerprint"),
+        "{err}"
+    );
+    assert!(
+        s.p("out.partial/partial.json").is_file(),
+        "refusal keeps the chunks"
+    );
     let r = s.run("sweep.toml", "out", &["--quiet", "--resume"]);
     succeeded(&r);
     let note = String::from_utf8_lossy(&r.stderr);
-    assert!(note.contains("1 saved chunk(s) failed their check"), "{note}");
+    assert!(
+        note.contains("1 saved chunk(s) failed their check"),
+        "{note}"
+    );
+    assert!(
+        note.contains(&format!("resumed {} of 4000 runs", saved - 64)),
+        "{note}"
+    );
     same_folder(&s.p("ref"), &s.p("out"));
 }
 

@@ -55,7 +55,9 @@ pub const MANIFEST: &str = "manifest.json";
 static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 fn pending() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
-    PENDING.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    PENDING
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 fn register(p: &Path) {
@@ -141,9 +143,14 @@ fn out_err(message: String) -> Error {
 /// `parent/prefix`: the parent folder of `target` and its last component.
 fn split(target: &Path) -> Result<(PathBuf, String)> {
     let name = match target.file_name() {
-        Some(n) if target.components().next_back().is_some_and(|c| {
-            matches!(c, std::path::Component::Normal(_))
-        }) => n.to_string_lossy().into_owned(),
+        Some(n)
+            if target
+                .components()
+                .next_back()
+                .is_some_and(|c| matches!(c, std::path::Component::Normal(_))) =>
+        {
+            n.to_string_lossy().into_owned()
+        }
         _ => {
             return Err(out_err(format!(
                 "`{}` does not name a folder (it ends in `.`, `..` or `/`); give a named \
@@ -292,10 +299,7 @@ fn recover(parent: &Path, name: &str, target: &Path) -> Result<()> {
     let Ok(entries) = std::fs::read_dir(parent) else {
         return Ok(());
     };
-    let (tmp_p, old_p) = (
-        format!(".{name}.ppsmc-tmp-"),
-        format!(".{name}.ppsmc-old-"),
-    );
+    let (tmp_p, old_p) = (format!(".{name}.ppsmc-tmp-"), format!(".{name}.ppsmc-old-"));
     let mut leftovers: Vec<PathBuf> = Vec::new();
     for e in entries.flatten() {
         let n = e.file_name().to_string_lossy().into_owned();
@@ -399,10 +403,8 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 
 fn hex(digest: &[u8]) -> String {
     use std::fmt::Write as _;
-    digest
-        .iter()
-        .fold(String::with_capacity(64), |mut s, b| {
-            let _ = write!(s, "{b:02x}");
-            s
-        })
+    digest.iter().fold(String::with_capacity(64), |mut s, b| {
+        let _ = write!(s, "{b:02x}");
+        s
+    })
 }
