@@ -294,3 +294,52 @@ fn a_write_that_fails_half_way_leaves_the_previous_folder_untouched() {
         "{beside:?}"
     );
 }
+
+/// SIGTERM and SIGINT during a command other than a sweep (`reproduce`, several seconds
+/// in a debug build): exit 143 / 130, the previous folder untouched, no temporary folder
+/// or lock file left.
+#[cfg(unix)]
+#[test]
+fn a_signal_during_reproduce_leaves_the_previous_folder_and_no_temporary() {
+    let d = setup();
+    succeeded(&ppsmc(d.path(), &["run", "one.toml", "--out", "o"]));
+    let before = contents(&d.path().join("o"));
+    for (sig, code) in [("TERM", 143), ("INT", 130)] {
+        let child = bin()
+            .args(["reproduce", "--out", "o"])
+            .current_dir(d.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        let t0 = Instant::now();
+        while !names(d.path())
+            .iter()
+            .any(|n| n.starts_with(".o.ppsmc-tmp-"))
+        {
+            assert!(
+                t0.elapsed() < Duration::from_secs(30),
+                "no temporary folder"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        std::thread::sleep(Duration::from_millis(200));
+        let st = std::process::Command::new("kill")
+            .args([format!("-{sig}"), child.id().to_string()])
+            .status()
+            .expect("kill");
+        assert!(st.success());
+        let o = child.wait_with_output().expect("wait");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(code), "SIG{sig}: {err}");
+        assert!(
+            before == contents(&d.path().join("o")),
+            "SIG{sig}: folder changed"
+        );
+        let beside = names(d.path());
+        assert!(
+            !beside.iter().any(|n| n.starts_with(".o.") || n == "o.lock"),
+            "SIG{sig}: {beside:?}"
+        );
+    }
+}

@@ -408,3 +408,87 @@ fn hex(digest: &[u8]) -> String {
         s
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_commit_replaces_the_folder_whole_and_a_drop_leaves_it_untouched() {
+        let d = tempfile::tempdir().unwrap();
+        let t = d.path().join("out");
+        let f = ResultFolder::create(&t, "run", "test").unwrap();
+        write_atomic(&f.path().join("a.txt"), b"first\n").unwrap();
+        let m = f.commit(Some("fp")).unwrap();
+        assert_eq!(m.files.len(), 1);
+        assert_eq!(m.files[0].bytes, 6);
+        // SHA-256 of "first\n", computed independently (coreutils sha256sum).
+        assert_eq!(
+            m.files[0].sha256,
+            "b640e840b19d378660b32fb51ae18d67dccb4a8596a29e7bd72c1b2ae5928f41"
+        );
+        assert_eq!(names(&t), ["a.txt", "manifest.json"]);
+        // An abandoned second run: the folder is as it was, nothing beside it.
+        let g = ResultFolder::create(&t, "run", "test").unwrap();
+        write_atomic(&g.path().join("b.txt"), b"second\n").unwrap();
+        drop(g);
+        assert_eq!(names(&t), ["a.txt", "manifest.json"]);
+        assert_eq!(names(d.path()), ["out"]);
+        // A committed second run: only its files.
+        let h = ResultFolder::create(&t, "run", "test").unwrap();
+        write_atomic(&h.path().join("b.txt"), b"second\n").unwrap();
+        h.commit(None).unwrap();
+        assert_eq!(names(&t), ["b.txt", "manifest.json"]);
+        assert_eq!(names(d.path()), ["out"]);
+        assert!(is_result_folder(&t));
+    }
+
+    #[test]
+    fn a_commit_killed_between_its_renames_is_undone_by_the_next_command() {
+        let d = tempfile::tempdir().unwrap();
+        let t = d.path().join("out");
+        let f = ResultFolder::create(&t, "run", "test").unwrap();
+        write_atomic(&f.path().join("a.txt"), b"old\n").unwrap();
+        f.commit(None).unwrap();
+        // What a SIGKILL after step 1 leaves: the old folder aside, the new one built.
+        let aside = make_dir(d.path(), ".out.ppsmc-old-").unwrap();
+        std::fs::rename(&t, &aside).unwrap();
+        let tmp = make_dir(d.path(), ".out.ppsmc-tmp-").unwrap();
+        std::fs::write(tmp.join("b.txt"), "new\n").unwrap();
+        let g = ResultFolder::create(&t, "run", "test").unwrap();
+        assert_eq!(std::fs::read_to_string(t.join("a.txt")).unwrap(), "old\n");
+        let mut beside = names(d.path());
+        beside.retain(|n| n != "out" && n != "out.lock" && !g.path().ends_with(n));
+        assert!(beside.is_empty(), "{beside:?}");
+        drop(g);
+        assert_eq!(names(d.path()), ["out"]);
+    }
+
+    #[test]
+    fn targets_that_are_not_result_folders_are_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let mine = d.path().join("mine");
+        std::fs::create_dir(&mine).unwrap();
+        std::fs::write(mine.join("notes.txt"), "x").unwrap();
+        let e = ResultFolder::create(&mine, "run", "test").unwrap_err();
+        assert!(e.is_input(), "{e}");
+        for bad in [".", "..", "a/.."] {
+            assert!(
+                ResultFolder::create(Path::new(bad), "run", "t")
+                    .unwrap_err()
+                    .is_input()
+            );
+        }
+        assert_eq!(names(d.path()), ["mine"]);
+        assert_eq!(names(&mine), ["notes.txt"]);
+    }
+}
