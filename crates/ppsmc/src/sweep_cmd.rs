@@ -163,7 +163,7 @@ fn stopped(
     crate::interrupt::Stopped {
         code: u8::try_from(128 + sig).unwrap_or(130),
         message: format!(
-            "interrupted by {}: {saved} of {runs} runs saved in {}; {} untouched\n  \
+            "interrupted by {}: {saved} of {runs} runs saved in {}; {} is as it was\n  \
              resume with: {}",
             crate::interrupt::name(sig),
             partial,

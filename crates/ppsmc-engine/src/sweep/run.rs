@@ -523,6 +523,77 @@ fn draw_run(
 mod tests {
     use super::*;
 
+    /// A cancelling progress: stops before chunk `after` (counted in runs advanced).
+    struct StopAfter(std::sync::atomic::AtomicU64, u64);
+
+    impl Progress for StopAfter {
+        fn advance(&self, runs: u64) {
+            self.0.fetch_add(runs, std::sync::atomic::Ordering::SeqCst);
+        }
+        fn cancelled(&self) -> bool {
+            self.0.load(std::sync::atomic::Ordering::SeqCst) >= self.1
+        }
+    }
+
+    const TEXT: &str = "name = \"u\"\nbase = \"paper-second-order\"\ncontroller = \"ppf\"\n\
+                        [grid]\n\"sim.t_end\" = [0.05]\n\
+                        [monte_carlo]\nruns = 300\nseed = 4\n";
+
+    #[test]
+    fn a_cancelled_sweep_resumes_to_the_same_files_and_removes_its_chunks() {
+        let sweep = Sweep::from_text(TEXT, "u.toml", None, "u").unwrap();
+        let d = tempfile::tempdir().unwrap();
+        let opts = |out: &str, resume| SweepOptions {
+            out: d.path().join(out),
+            threads: Some(2),
+            resume,
+            ..Default::default()
+        };
+        let whole = run_sweep(&sweep, &opts("a", false), &NoProgress).unwrap();
+        assert_eq!(whole.runs, 300);
+        // 300 runs: chunks of 64; stop after the first two.
+        let stop = StopAfter(0.into(), 128);
+        let mut f = ResultFolder::create(&d.path().join("b"), "sweep", "test").unwrap();
+        let SweepEnd::Interrupted(i) =
+            run_sweep_in(&sweep, &opts("b", false), &mut f, &stop).unwrap()
+        else {
+            panic!("not interrupted")
+        };
+        drop(f);
+        assert_eq!((i.saved, i.runs), (128, 300));
+        assert!(!d.path().join("b").exists());
+        let r = run_sweep(&sweep, &opts("b", true), &NoProgress).unwrap();
+        assert_eq!((r.resumed, r.recomputed_chunks), (128, 0));
+        for n in ["runs.csv", "summary.json", "sweep.json", "manifest.json"] {
+            let (x, y) = (d.path().join("a").join(n), d.path().join("b").join(n));
+            assert!(
+                std::fs::read(x).unwrap() == std::fs::read(y).unwrap(),
+                "{n}"
+            );
+        }
+        assert!(!d.path().join("b.partial").exists());
+    }
+
+    #[test]
+    fn threads_and_names_are_checked() {
+        let sweep = Sweep::from_text(TEXT, "u.toml", None, "u").unwrap();
+        for t in [0, MAX_THREADS + 1] {
+            let o = SweepOptions {
+                threads: Some(t),
+                ..Default::default()
+            };
+            assert!(check_options(&sweep.manifest, &o).unwrap_err().is_input());
+        }
+        let mut m = sweep.manifest.clone();
+        for bad in ["..", "", "a/b", "a\\b"] {
+            m.name = bad.into();
+            assert!(
+                check_options(&m, &SweepOptions::default()).is_err(),
+                "{bad}"
+            );
+        }
+    }
+
     #[test]
     fn shard_parses_and_rejects() {
         assert_eq!("1/4".parse::<Shard>(), Ok(Shard { k: 1, n: 4 }));
