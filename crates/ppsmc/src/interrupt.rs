@@ -1,4 +1,4 @@
-//! SIGINT and SIGTERM: a sweep stops cleanly at its next chunk (its saved chunks kept
+//! SIGINT, SIGTERM and SIGHUP (a closed terminal): a sweep stops cleanly at its next chunk (its saved chunks kept
 //! for `--resume`, exit 130 / 143); any other command, or a sweep past its runs, removes
 //! its temporary result folder and lock file ([`ppsmc_engine::output::abort_pending`])
 //! and exits at once with 128 + the signal. The previous result folder is untouched in
@@ -11,11 +11,11 @@ static SIGNAL: AtomicI32 = AtomicI32::new(0);
 /// Whether a sweep is running chunks and polls [`requested`].
 static COOPERATIVE: AtomicBool = AtomicBool::new(false);
 
-/// Starts the thread that handles SIGINT and SIGTERM (once, at start-up).
+/// Starts the thread that handles SIGINT, SIGTERM and SIGHUP (once, at start-up).
 #[cfg(unix)]
 pub fn install() {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
         return; // the default actions stay: the process ends, temporaries are left
     };
     std::thread::spawn(move || {
@@ -66,6 +66,7 @@ impl Drop for Listening {
 /// The signal's name.
 pub fn name(sig: i32) -> &'static str {
     match sig {
+        1 => "SIGHUP",
         2 => "SIGINT",
         15 => "SIGTERM",
         _ => "a signal",
@@ -76,7 +77,7 @@ pub fn name(sig: i32) -> &'static str {
 #[derive(Debug, thiserror::Error)]
 #[error("{message}")]
 pub struct Stopped {
-    /// 130 (SIGINT) or 143 (SIGTERM).
+    /// 130 (SIGINT), 143 (SIGTERM) or 129 (SIGHUP).
     pub code: u8,
     /// What was saved and how to resume.
     pub message: String,

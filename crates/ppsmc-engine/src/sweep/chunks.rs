@@ -20,6 +20,23 @@ use crate::scenario::ScenarioError;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// CSV lines of `rows` as `runs.csv` writes them (`\n` line ends, quotes only where
+/// needed); `path` names the file in errors.
+pub(super) fn csv_text(path: &Path, rows: impl Iterator<Item = Vec<String>>) -> Result<String> {
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .quote_style(csv::QuoteStyle::Necessary)
+        .from_writer(Vec::new());
+    for r in rows {
+        w.write_record(r)
+            .map_err(|e| Error::io(path, std::io::Error::other(e)))?;
+    }
+    let bytes = w
+        .into_inner()
+        .map_err(|e| Error::io(path, std::io::Error::other(e.to_string())))?;
+    String::from_utf8(bytes).map_err(|e| Error::io(path, std::io::Error::other(e)))
+}
+
 /// Format tag of `partial.json`.
 const PARTIAL_FORMAT: &str = "ppsmc-partial-1";
 
@@ -201,18 +218,7 @@ impl Partial {
     /// Saves chunk `c`, the records of its runs in order.
     pub(super) fn write(&self, m: &Manifest, c: u64, recs: &[Record]) -> Result<()> {
         let path = self.path(c);
-        let mut w = csv::WriterBuilder::new()
-            .terminator(csv::Terminator::Any(b'\n'))
-            .quote_style(csv::QuoteStyle::Necessary)
-            .from_writer(Vec::new());
-        for r in recs {
-            w.write_record(cells(m, r))
-                .map_err(|e| Error::io(&path, std::io::Error::other(e)))?;
-        }
-        let rows = w
-            .into_inner()
-            .map_err(|e| Error::io(&path, std::io::Error::other(e.to_string())))?;
-        let rows = String::from_utf8_lossy(&rows).into_owned();
+        let rows = csv_text(&path, recs.iter().map(|r| cells(m, r)))?;
         let head = format!(
             "# ppsmc chunk {c} runs {} sha256 {}\n",
             recs.len(),
@@ -221,14 +227,15 @@ impl Partial {
         write_atomic(&path, (head + &rows).as_bytes())
     }
 
-    /// The records of chunk `c` if it is on disk and passes every check (its line, its
-    /// hash, its run count and indices); `None` otherwise.
-    pub(super) fn read(&self, m: &Manifest, c: u64) -> Option<Vec<Record>> {
+    /// The records of chunk `c` and its rows as text (`runs.csv` lines) if it is on
+    /// disk and passes every check (its line, its hash, its run count and indices);
+    /// `None` otherwise.
+    pub(super) fn read(&self, m: &Manifest, c: u64) -> Option<(Vec<Record>, String)> {
         let path = self.path(c);
         if !std::fs::symlink_metadata(&path).is_ok_and(|t| t.is_file()) {
             return None;
         }
-        let text = std::fs::read_to_string(&path).ok()?;
+        let mut text = std::fs::read_to_string(&path).ok()?;
         let (head, rows) = text.split_once('\n')?;
         let n = self.runs_in(c);
         let want = format!("# ppsmc chunk {c} runs {n} sha256 {}", self.hash(c, rows));
@@ -245,6 +252,10 @@ impl Partial {
             }
             recs.push(rec);
         }
-        (recs.len() as u64 == n).then_some(recs)
+        if recs.len() as u64 != n {
+            return None;
+        }
+        let body = head.len() + 1;
+        Some((recs, text.split_off(body)))
     }
 }

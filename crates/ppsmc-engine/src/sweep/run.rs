@@ -3,7 +3,7 @@
 //! order, the traces asked for, `summary.json` and `sweep.json`, into a
 //! [`ResultFolder`].
 
-use super::chunks::Partial;
+use super::chunks::{Partial, csv_text};
 use super::file::{E1Draw, Manifest, McDisturbance, McSpec};
 use super::load::{Point, Sweep};
 use super::record::{Record, StopCode};
@@ -11,7 +11,7 @@ use super::runs_csv;
 use super::summary::{Summary, summarize};
 use crate::error::{Error, Result};
 use crate::montecarlo::{DisturbanceDraw, Draw, Sampler};
-use crate::output::{ResultFolder, beside, write_atomic, write_json, write_trace};
+use crate::output::{ResultFolder, beside, write_json, write_trace};
 use crate::scenario::ScenarioError;
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
@@ -337,33 +337,33 @@ fn run_chunks(
     Ok(Ok(saved))
 }
 
-/// Writes `runs.csv` into `out` from the saved chunks in order and returns their
-/// records (for the summary).
+/// Writes `runs.csv` into `out`: its header, then the rows of the saved chunks in order
+/// as they are on disk (the bytes the row writer of `runs_csv` gives: the golden files
+/// and the merge test check it); returns their records for the summary (the one place
+/// where every record passes in run order: a one-pass summary plugs in here).
 fn assemble(m: &Manifest, partial: &Partial, out: &Path) -> Result<Vec<Record>> {
-    let mut w = runs_csv::RowWriter::create(out, m)?;
+    use std::io::Write as _;
+    let path = out.join("runs.csv");
+    // A fresh file (exclusive: never through a link) in the fresh result folder.
+    let file = std::fs::File::create_new(&path).map_err(|e| Error::io(&path, e))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    let head = csv_text(&path, std::iter::once(runs_csv::header(m)))?;
+    w.write_all(head.as_bytes())
+        .map_err(|e| Error::io(&path, e))?;
     let mut recs: Vec<Record> = Vec::with_capacity(m.runs_in_shard.min(1 << 20) as usize);
     for c in 0..partial.chunks() {
-        let chunk = partial.read(m, c).ok_or_else(|| {
+        let (chunk, rows) = partial.read(m, c).ok_or_else(|| {
             Error::Failed(format!(
                 "saved chunk {c} in {} changed while the sweep ran",
                 partial.dir().display()
             ))
         })?;
-        for r in chunk {
-            w.write(&r)?;
-            recs.push(r);
-        }
+        w.write_all(rows.as_bytes())
+            .map_err(|e| Error::io(&path, e))?;
+        recs.extend(chunk);
     }
-    w.finish()?;
-    // The row writer's temporary file is owner-only; runs.csv gets the permissions of
-    // the other result files (the umask's).
-    let (csv, json) = (out.join("runs.csv"), out.join("partial-mode-probe"));
-    write_atomic(&json, b"")?;
-    let mode = std::fs::metadata(&json).map(|m| m.permissions());
-    let _ = std::fs::remove_file(&json);
-    if let Ok(mode) = mode {
-        std::fs::set_permissions(&csv, mode).map_err(|e| Error::io(&csv, e))?;
-    }
+    w.into_inner()
+        .map_err(|e| Error::io(&path, e.into_error()))?;
     Ok(recs)
 }
 
