@@ -264,20 +264,6 @@ pub fn run_scenario_with(scn: &Scenario, progress: &dyn crate::Progress) -> Resu
     Ok(RunOutput { metrics, traces })
 }
 
-/// The `trace_*.csv` files in `out` that are not among `written` (file names; left by
-/// an earlier run into the same folder), sorted. An unreadable folder has none.
-pub fn stale_traces(out: &Path, written: &[String]) -> Vec<String> {
-    let Ok(dir) = std::fs::read_dir(out) else {
-        return Vec::new();
-    };
-    let mut stale: Vec<String> = dir
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| n.starts_with("trace_") && n.ends_with(".csv") && !written.contains(n))
-        .collect();
-    stale.sort();
-    stale
-}
-
 /// A stop reason in words, naming the scenario's tolerance for |g|; for a run that
 /// stopped early, also that its metrics cover only the part before the stop.
 pub fn describe_stop(scn: &Scenario, stop: &Stop) -> String {

@@ -1,7 +1,7 @@
 //! Complete-or-absent result folders: a [`ResultFolder`] transaction.
 //!
 //! ```no_run
-//! # fn main() -> ppsmc_engine::Result<()> {
+//! # fn main() -> Result<(), ppsmc_engine::Error> {
 //! use ppsmc_engine::output::{ResultFolder, write_atomic};
 //! let folder = ResultFolder::create("results/x".as_ref(), "run", "ppsmc run x")?;
 //! write_atomic(&folder.path().join("metrics.json"), b"{}\n")?;
