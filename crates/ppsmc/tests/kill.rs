@@ -19,7 +19,7 @@ const BASE: &str = concat!(
     paper_ppf_controller!()
 );
 
-/// 4 x 1000 runs: chunks of 64 runs, about 1-3 s in a debug build.
+/// 4 x 1000 runs: 32 chunks of 125 runs, about 1-3 s in a debug build.
 const SWEEP: &str = r#"name = "k"
 base = "base.toml"
 controller = "ppf"
@@ -255,7 +255,7 @@ fn interrupt(s: &Setup, out: &str) -> String {
     assert_eq!(o.status.code(), Some(130));
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     let saved = saved_runs(&err);
-    assert!((64..4000).contains(&saved), "stopped mid-way: {err}");
+    assert!((125..4000).contains(&saved), "stopped mid-way: {err}");
     err
 }
 
@@ -293,7 +293,7 @@ fn a_corrupt_saved_chunk_is_simulated_again_and_another_sweeps_chunks_are_refuse
         "{note}"
     );
     assert!(
-        note.contains(&format!("resumed {} of 4000 runs", saved - 64)),
+        note.contains(&format!("resumed {} of 4000 runs", saved - 125)),
         "{note}"
     );
     same_folder(&s.p("ref"), &s.p("out"));

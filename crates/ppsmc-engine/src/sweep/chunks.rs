@@ -40,11 +40,11 @@ pub(super) fn csv_text(path: &Path, rows: impl Iterator<Item = Vec<String>>) -> 
 /// Format tag of `partial.json`.
 const PARTIAL_FORMAT: &str = "ppsmc-partial-1";
 
-/// Runs per chunk for a shard of `in_shard` runs: about 1/128 of the shard, at least
-/// 64 and at most 4096 (a pure function of the shard, so a resume finds the same
+/// Runs per chunk for a shard of `in_shard` runs: about 1/32 of the shard (so about
+/// as many parallel batches as before chunks were saved), at least 64 and at most 4096 (a pure function of the shard, so a resume finds the same
 /// chunks).
 pub(super) fn chunk_runs(in_shard: u64) -> u64 {
-    in_shard.div_ceil(128).clamp(64, 4096)
+    in_shard.div_ceil(32).clamp(64, 4096)
 }
 
 /// `partial.json`.
