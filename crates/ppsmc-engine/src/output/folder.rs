@@ -473,6 +473,21 @@ mod tests {
         assert_eq!(names(d.path()), ["out"]);
     }
 
+    /// As `api::sweep_table` does: the target is an existing empty `TempDir`.
+    #[test]
+    fn an_empty_folder_is_replaced_and_the_lock_and_temporaries_go() {
+        let parent = tempfile::tempdir().unwrap();
+        let t = tempfile::tempdir_in(parent.path()).unwrap();
+        let f = ResultFolder::create(t.path(), "sweep", "test").unwrap();
+        write_atomic(&f.path().join("runs.csv"), b"index\n").unwrap();
+        f.commit(None).unwrap();
+        assert_eq!(names(t.path()), ["manifest.json", "runs.csv"]);
+        let name = t.path().file_name().unwrap().to_string_lossy().into_owned();
+        assert_eq!(names(parent.path()), [name]);
+        drop(t);
+        assert!(names(parent.path()).is_empty());
+    }
+
     #[test]
     fn targets_that_are_not_result_folders_are_refused() {
         let d = tempfile::tempdir().unwrap();
