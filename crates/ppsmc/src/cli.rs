@@ -136,6 +136,10 @@ pub enum Command {
         /// Resource limits.
         #[command(flatten)]
         limits: LimitArgs,
+        /// Continue an interrupted sweep from the chunks saved in OUT.partial/ (the
+        /// result is byte-identical to an uninterrupted run).
+        #[arg(long)]
+        resume: bool,
     },
     /// List the built-in scenarios and the shipped scenario and sweep files.
     List,
@@ -203,7 +207,10 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
                 || c.downcast_ref::<ppsmc_engine::Error>()
                     .is_some_and(ppsmc_engine::Error::is_input)
         });
-        let code = if input { 2 } else { 1 };
+        let stopped = error
+            .downcast_ref::<crate::interrupt::Stopped>()
+            .map(|s| s.code);
+        let code = stopped.unwrap_or(if input { 2 } else { 1 });
         Self { code, error }
     }
 }
@@ -300,12 +307,15 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             threads,
             quiet,
             limits,
+            resume,
         } => {
             let opts = crate::sweep_cmd::SweepOptions {
                 out,
                 shard,
                 threads: threads.map(usize::from),
                 quiet,
+                resume,
+                file: Some(file.clone()),
             };
             let sweep = ppsmc_engine::sweep::Sweep::load(&file)?;
             let workers = opts.threads.unwrap_or_else(rayon::current_num_threads);

@@ -70,10 +70,21 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeReport> {
 /// [`merge`], re-simulating `verify` runs (module docs); every refusal is an input error
 /// (exit code 2) naming the shard folder, the run and the column.
 pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: u64) -> Result<MergeReport> {
+    merge_into(dirs, out, out, verify)
+}
+
+/// [`merge_verified`] writing into `out` (e.g. a [`crate::output::ResultFolder`]'s
+/// temporary folder) for the final folder `target` (which must not be a shard folder).
+pub fn merge_into(
+    dirs: &[PathBuf],
+    target: &Path,
+    out: &Path,
+    verify: u64,
+) -> Result<MergeReport> {
     if dirs.is_empty() {
-        return Err(merge_err(out, "no shard folders given"));
+        return Err(merge_err(target, "no shard folders given"));
     }
-    refuse_shard_as_out(dirs, out)?;
+    refuse_shard_as_out(dirs, target)?;
     let mut manifests: Vec<Manifest> = Vec::new();
     let mut lines: Rows = Vec::new();
     let mut sweep: Option<Sweep> = None;
