@@ -29,10 +29,10 @@ pub const TRACE_ROW_DISK: u64 = 200;
 /// Bytes of memory per validated grid point of a sweep (its scenario, controller and
 /// summary entry).
 pub const POINT_MEMORY: u64 = 8 << 10;
-/// Whether `ppsmc sweep` holds every run's record until the summary (today's
-/// `sweep::run`; a sweep that streams its records to chunk files holds none, and its
-/// estimate drops the term).
-pub const SWEEP_HOLDS_RECORDS: bool = true;
+/// Whether `ppsmc sweep` holds every run's record until the summary: no, the records
+/// stream through chunk files and a one-pass summary (`sweep::run`), so the estimate
+/// has no per-run memory term (`merge` still holds the merged rows).
+pub const SWEEP_HOLDS_RECORDS: bool = false;
 /// Default `--max-memory`: 4 GiB.
 pub const DEFAULT_MAX_MEMORY: u64 = 4 << 30;
 /// Default `--max-disk`: 10 GiB.

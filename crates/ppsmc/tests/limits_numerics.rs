@@ -49,19 +49,14 @@ fn runs_that_would_exhaust_memory_or_disk_are_refused_with_the_estimate() {
             format!("base = \"paper-second-order\"\ncontroller = \"ppf\"\n[monte_carlo]\nruns = {runs}\n"),
         )
         .expect("write");
+        // The records stream through chunk files (no per-run memory): the disk refuses,
+        // 1e9 rows of about 360 B in runs.csv and as many in the saved chunks.
         refused(
             w,
             &["sweep", &f, "--out", "out"],
-            &["estimated peak memory", "run records held", "--max-memory"],
+            &["estimated peak disk use", "rows of runs.csv", "--max-disk"],
         );
     }
-    // 1e9 runs of 336 B records: 313 GiB; raising the memory limit leaves the disk's
-    // (1e9 runs.csv rows of about 360 B) to refuse.
-    refused(
-        w,
-        &["sweep", "e9.toml", "--out", "out", "--max-memory", "1TiB"],
-        &["estimated peak disk use", "rows of runs.csv", "--max-disk"],
-    );
     // Ten initial conditions over t_end = 2000 s: 40 M trace rows.
     let ics = (0..10)
         .map(|k| format!("[{}, 0.0]", 2.0 - 0.1 * f64::from(k)))

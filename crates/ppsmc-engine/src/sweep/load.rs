@@ -575,9 +575,10 @@ impl Sweep {
             e.memory(format!("{runs} run records held"), runs * rec);
         }
         let cols = super::runs_csv::header(m).len();
+        // runs.csv and the saved chunks it is assembled from (both on disk at the end).
         e.disk(
-            format!("{runs} rows of runs.csv"),
-            runs * csv_row_bytes(cols),
+            format!("{runs} rows of runs.csv and of its saved chunks"),
+            2.0 * runs * csv_row_bytes(cols),
         );
         let groups = 1.0 + m.axes.iter().map(|a| a.values.len() as f64).sum::<f64>();
         let per_group = (runs / groups.max(1.0))

@@ -80,7 +80,8 @@
 //!   only). `<draws>` are
 //!   `d_amplitude,d_omega,d_phase` (sine) or `d_bound,d_tau,d_seed` (random). Numbers in
 //!   Rust's shortest round-trip form; an absent value (no seed, never reached, horizon
-//!   reached) is empty, never NaN. `stop` is `horizon`, `envelope_left`, `non_finite`,
+//!   reached) is empty; a non-finite metric of a simulated run is `inf`, `-inf` or
+//!   `nan` (flagged in the summary's `non_finite`). `stop` is `horizon`, `envelope_left`, `non_finite`,
 //!   `input_gain_too_small` or `infeasible_initial` (not simulated, empty metrics);
 //!   metrics of a run that stopped early cover its duration.
 //! - `summary.json`: overall and per grid point, and for each axis per value: runs,

@@ -241,12 +241,8 @@ pub fn run_sweep_in(
     };
     progress.finish();
     let out = folder.path().to_path_buf();
-    let recs = assemble(&m, &partial, &out)?;
+    let (summary, infeasible) = assemble(&m, &partial, &out)?;
     let seconds = t0.elapsed().as_secs_f64();
-    let infeasible = recs
-        .iter()
-        .filter(|r| r.stop == StopCode::InfeasibleInitial)
-        .count() as u64;
     let mut untraced = Vec::new();
     for &i in &m.traces {
         if i % shard.n == shard.k {
@@ -259,7 +255,8 @@ pub fn run_sweep_in(
             }
         }
     }
-    let summary = finish(&out, &m, &recs)?;
+    write_json(&out.join("summary.json"), &summary)?;
+    write_json(&out.join("sweep.json"), &m)?;
     folder.remove_on_commit(partial.dir().to_path_buf());
     Ok(SweepEnd::Done(Box::new(SweepReport {
         out: folder.target().to_path_buf(),
@@ -339,18 +336,21 @@ fn run_chunks(
 
 /// Writes `runs.csv` into `out`: its header, then the rows of the saved chunks in order
 /// as they are on disk (the bytes the row writer of `runs_csv` gives: the golden files
-/// and the merge test check it); returns their records for the summary (the one place
-/// where every record passes in run order: a one-pass summary plugs in here).
-fn assemble(m: &Manifest, partial: &Partial, out: &Path) -> Result<Vec<Record>> {
+/// and the merge test check it) and `shard.json`; returns the summary, computed in one
+/// pass as the records go by in run order (memory independent of the number of runs),
+/// and the number of infeasible initial conditions.
+fn assemble(m: &Manifest, partial: &Partial, out: &Path) -> Result<(Summary, u64)> {
     use std::io::Write as _;
     let path = out.join("runs.csv");
     // A fresh file (exclusive: never through a link) in the fresh result folder.
     let file = std::fs::File::create_new(&path).map_err(|e| Error::io(&path, e))?;
-    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    // The bytes are hashed on the way (the rows hash of shard.json, for merge).
+    let mut w = runs_csv::HashWriter::new(std::io::BufWriter::with_capacity(1 << 20, file));
     let head = csv_text(&path, std::iter::once(runs_csv::header(m)))?;
     w.write_all(head.as_bytes())
         .map_err(|e| Error::io(&path, e))?;
-    let mut recs: Vec<Record> = Vec::with_capacity(m.runs_in_shard.min(1 << 20) as usize);
+    let mut acc = super::summary::SummaryAcc::new(m);
+    let (mut n_rows, mut infeasible) = (0_u64, 0_u64);
     for c in 0..partial.chunks() {
         let (chunk, rows) = partial.read(m, c).ok_or_else(|| {
             Error::Failed(format!(
@@ -360,11 +360,17 @@ fn assemble(m: &Manifest, partial: &Partial, out: &Path) -> Result<Vec<Record>> 
         })?;
         w.write_all(rows.as_bytes())
             .map_err(|e| Error::io(&path, e))?;
-        recs.extend(chunk);
+        for r in &chunk {
+            acc.push(r);
+            n_rows += 1;
+            infeasible += u64::from(r.stop == StopCode::InfeasibleInitial);
+        }
     }
-    w.into_inner()
+    let (buf, hash) = w.into_parts();
+    buf.into_inner()
         .map_err(|e| Error::io(&path, e.into_error()))?;
-    Ok(recs)
+    runs_csv::write_shard_file(out, m, n_rows, hash)?;
+    Ok((acc.finish(), infeasible))
 }
 
 /// Writes summary.json and sweep.json.

@@ -295,20 +295,44 @@ impl<'a> RowWriter<'a> {
             .into_inner()
             .map_err(|e| Error::io(&path, std::io::Error::other(e.error().to_string())))?;
         hw.w.persist(&path).map_err(|e| Error::io(&path, e.error))?;
-        let m = self.m;
-        let shard = ShardFile {
-            format: SHARD_FORMAT.into(),
-            fingerprint: m.fingerprint.clone(),
-            shard: m.shard,
-            rows: self.rows,
-            rows_sha256: hex(&sha2::Digest::finalize(hw.h)),
-            base: m.base_text.as_ref().map(|(text, source)| BaseText {
-                source: source.clone(),
-                text: text.clone(),
-            }),
-        };
         let dir = path.parent().unwrap_or(Path::new("."));
-        crate::output::write_json(&dir.join("shard.json"), &shard)
+        write_shard_file(dir, self.m, self.rows, hw.h)
+    }
+}
+
+/// Writes `dir/shard.json` for `rows` rows of `runs.csv` whose bytes went through
+/// `hash` (a [`HashWriter`]'s).
+pub(super) fn write_shard_file(
+    dir: &Path,
+    m: &Manifest,
+    rows: u64,
+    hash: sha2::Sha256,
+) -> Result<()> {
+    let shard = ShardFile {
+        format: SHARD_FORMAT.into(),
+        fingerprint: m.fingerprint.clone(),
+        shard: m.shard,
+        rows,
+        rows_sha256: hex(&sha2::Digest::finalize(hash)),
+        base: m.base_text.as_ref().map(|(text, source)| BaseText {
+            source: source.clone(),
+            text: text.clone(),
+        }),
+    };
+    crate::output::write_json(&dir.join("shard.json"), &shard)
+}
+
+impl<W> HashWriter<W> {
+    /// A writer hashing what it passes on to `w`.
+    pub(super) fn new(w: W) -> Self {
+        Self {
+            w,
+            h: sha2::Sha256::default(),
+        }
+    }
+    /// The inner writer and the hash so far.
+    pub(super) fn into_parts(self) -> (W, sha2::Sha256) {
+        (self.w, self.h)
     }
 }
 
