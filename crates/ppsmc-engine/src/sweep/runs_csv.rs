@@ -339,10 +339,15 @@ impl<W> HashWriter<W> {
 /// A reader of runs.csv text: every record, the header included, of any length (a row
 /// cut short is refused by [`parse_row`], naming the missing column).
 pub(super) fn reader(text: &str) -> csv::Reader<&[u8]> {
+    reader_of(text.as_bytes())
+}
+
+/// [`reader`] over any byte source (a file, read in pieces).
+pub(super) fn reader_of<R: std::io::Read>(r: R) -> csv::Reader<R> {
     csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
-        .from_reader(text.as_bytes())
+        .from_reader(r)
 }
 
 /// The 1-based line of `text` on which the record that the reader placed at byte

@@ -680,8 +680,9 @@ pub fn histogram(out: &std::path::Path, m: &Manifest, s: &Summary) -> Option<Fig
     if !m.axes.is_empty() || m.runs_total < 2 {
         return None;
     }
-    let text = std::fs::read_to_string(out.join("runs.csv")).ok()?;
-    let mut rd = super::runs_csv::reader(&text);
+    // Read in pieces: only the J_peak column is kept (8 B a run).
+    let file = std::fs::File::open(out.join("runs.csv")).ok()?;
+    let mut rd = super::runs_csv::reader_of(std::io::BufReader::with_capacity(1 << 16, file));
     let metric = MetricName::JPeak;
     let values: Vec<f64> = rd
         .records()
