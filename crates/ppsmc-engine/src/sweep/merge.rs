@@ -75,12 +75,7 @@ pub fn merge_verified(dirs: &[PathBuf], out: &Path, verify: u64) -> Result<Merge
 
 /// [`merge_verified`] writing into `out` (e.g. a [`crate::output::ResultFolder`]'s
 /// temporary folder) for the final folder `target` (which must not be a shard folder).
-pub fn merge_into(
-    dirs: &[PathBuf],
-    target: &Path,
-    out: &Path,
-    verify: u64,
-) -> Result<MergeReport> {
+pub fn merge_into(dirs: &[PathBuf], target: &Path, out: &Path, verify: u64) -> Result<MergeReport> {
     if dirs.is_empty() {
         return Err(merge_err(target, "no shard folders given"));
     }
