@@ -97,8 +97,9 @@ pub enum Command {
     },
     /// Run the paper's experiments (Fig. 1, Fig. 2, Table I) and write a report.
     Reproduce {
-        /// Output folder.
-        #[arg(long, default_value = "results")]
+        /// Output folder (a result folder of its own, beside those of `run` and `sweep`
+        /// under results/).
+        #[arg(long, default_value = "results/paper")]
         out: PathBuf,
     },
     /// Run every controller of a scenario on every feasible initial condition and

@@ -343,3 +343,38 @@ fn a_signal_during_reproduce_leaves_the_previous_folder_and_no_temporary() {
         );
     }
 }
+
+/// The default folders of `run` and `reproduce` live side by side under results/: either
+/// order works, and neither wipes the other's folder.
+#[test]
+fn run_and_reproduce_with_default_folders_coexist() {
+    let d = tempfile::tempdir().expect("temp dir");
+    let r = ppsmc(d.path(), &["run", "paper-second-order"]);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let r = ppsmc(d.path(), &["reproduce"]);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let r = ppsmc(d.path(), &["run", "paper-second-order"]);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    for f in [
+        "paper/report.md",
+        "paper/table1.json",
+        "paper-second-order/metrics.json",
+    ] {
+        assert!(d.path().join("results").join(f).is_file(), "{f}");
+    }
+}
