@@ -248,17 +248,8 @@ impl Problem<'_> {
         let Ok(law) = self.scn.law(&self.def.spec, st.x0) else {
             return Stop::NonFinite { t: 0.0 };
         };
-        if self.scn.uncertainty.is_empty() {
-            return self.scn.simulate(&law, signal, st.x0, rec);
-        }
-        match self.scn.plant_with(&st.params) {
-            Ok(plant) => {
-                let hold = st.hold.unwrap_or(self.scn.deploy.hold);
-                self.scn
-                    .simulate_varied(&plant, hold, &law, signal, st.x0, rec)
-            }
-            Err(_) => Stop::NonFinite { t: 0.0 },
-        }
+        self.scn
+            .simulate_in_box((&st.params, st.hold), &law, signal, st.x0, rec)
     }
     /// Simulates one case; with `trace`, also its trace.
     fn run(&self, family: Family, st: &Start, spec: SignalSpec, trace: Option<&mut Trace>) -> Case {

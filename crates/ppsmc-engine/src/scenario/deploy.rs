@@ -527,6 +527,35 @@ impl Scenario {
         }
     }
 
+    /// Simulates `law` at a point of the uncertainty box: the plant with `params`
+    /// replaced and the controller period `hold` (steps of dt; `None`: the scenario's),
+    /// the controller keeping its model. Without an `[uncertainty]` box it is
+    /// [`Scenario::simulate`]. A plant that cannot be built with `params` stops the run
+    /// at once as non-finite.
+    pub fn simulate_in_box<C, R>(
+        &self,
+        (params, hold): (&[(String, f64)], Option<usize>),
+        law: &C,
+        signal: &Signal,
+        x0: State,
+        rec: &mut R,
+    ) -> Stop
+    where
+        C: Controller<f64>,
+        R: Recorder,
+    {
+        if self.uncertainty.is_empty() {
+            return self.simulate(law, signal, x0, rec);
+        }
+        match self.plant_with(params) {
+            Ok(plant) => {
+                let h = hold.unwrap_or(self.deploy.hold);
+                self.simulate_varied(&plant, h, law, signal, x0, rec)
+            }
+            Err(_) => Stop::NonFinite { t: 0.0 },
+        }
+    }
+
     /// This scenario's plant with the parameters `params` (name, value) replaced: only
     /// expression plants have named parameters; an unknown name is an error.
     pub fn plant_with(&self, params: &[(String, f64)]) -> Result<BuiltPlant, String> {

@@ -4,13 +4,12 @@
 //! [`ResultFolder`].
 
 use super::chunks::{Partial, csv_text};
-use super::file::{E1Draw, Manifest, McDisturbance, McSpec};
-use super::load::{Point, Sweep};
+use super::file::Manifest;
+use super::load::Sweep;
 use super::record::{Record, StopCode};
 use super::runs_csv;
 use super::summary::{Summary, summarize};
 use crate::error::{Error, Result};
-use crate::montecarlo::{DisturbanceDraw, Draw, Sampler};
 use crate::output::{ResultFolder, beside, write_json, write_trace};
 use crate::scenario::ScenarioError;
 use ppsmc_sim::prelude::*;
@@ -392,10 +391,12 @@ impl Sweep {
             .points
             .get(g as usize)
             .ok_or_else(|| Error::Failed(format!("run {i} is out of range")))?;
-        let (x0, dist, seed, params) = match &m.monte_carlo {
-            Some(mc) => draw_run(mc, p, r),
-            None => (p.x0, None, None, Vec::new()),
-        };
+        let super::verify::RunDraws {
+            x0,
+            dist,
+            seed,
+            params,
+        } = super::verify::draws(self, p, r);
         if !p.scn.feasible(&x0) {
             // Outside the envelope at t = 0: reported, not simulated (module docs).
             let mut rec = Record::infeasible(i, g, r, seed, dist, x0);
@@ -468,61 +469,6 @@ impl Sweep {
             params: params.iter().map(|(_, v)| *v).collect(),
         })
     }
-}
-
-/// The Monte Carlo draws of draw `r` at grid point `p`: the initial state, the
-/// disturbance and the seed (module docs of [`crate::montecarlo`]).
-/// The plant parameters (name, value) are drawn last, so that adding them leaves the
-/// other draws of a run unchanged.
-#[allow(clippy::type_complexity)]
-fn draw_run(
-    mc: &McSpec,
-    p: &Point,
-    r: u64,
-) -> (
-    State,
-    Option<DisturbanceDraw>,
-    Option<u64>,
-    Vec<(String, f64)>,
-) {
-    let mut d = Sampler::new(mc.seed).run(r);
-    let d_max = p.scn.d_max;
-    let dist = match mc.disturbance {
-        Some(McDisturbance::Sine {
-            amplitude,
-            omega,
-            phase,
-        }) => Some(d.sine(
-            amplitude.unwrap_or(Draw::Uniform([0.0, d_max])),
-            omega.unwrap_or(Draw::Fixed(p.base_omega.unwrap_or(0.0))),
-            phase.unwrap_or(Draw::Uniform([0.0, std::f64::consts::TAU])),
-        )),
-        Some(McDisturbance::Random { bound, tau }) => Some(d.random(
-            bound.unwrap_or(Draw::Fixed(d_max)),
-            tau.unwrap_or(Draw::Fixed(0.05)),
-        )),
-        None => None,
-    };
-    let mut x0 = p.x0;
-    if let Some(init) = mc.initial {
-        if let Some(e1) = init.e1 {
-            x0[0] = match e1 {
-                E1Draw::Fixed(v) => v,
-                E1Draw::Uniform(range) => d.uniform(range),
-                E1Draw::Envelope { envelope } => d.envelope(envelope, p.scn.ppf.rho0()),
-            };
-        }
-        if let Some(e2) = init.e2 {
-            x0[1] = d.draw(e2);
-        }
-    }
-    let params = mc.plant.as_ref().map_or_else(Vec::new, |pl| {
-        pl.params
-            .iter()
-            .map(|(name, draw)| (name.clone(), d.draw(*draw)))
-            .collect()
-    });
-    (x0, dist, Some(d.seed()), params)
 }
 
 #[cfg(test)]

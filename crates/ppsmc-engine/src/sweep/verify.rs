@@ -23,13 +23,13 @@ pub(super) struct RunDraws {
     pub(super) dist: Option<DisturbanceDraw>,
     /// The run's generator seed (none without `[monte_carlo]`).
     pub(super) seed: Option<u64>,
-    /// The plant parameters drawn, in `[monte_carlo.plant.params]` order.
-    pub(super) params: Vec<f64>,
+    /// The plant parameters drawn (name, value), in `[monte_carlo.plant.params]` order.
+    pub(super) params: Vec<(String, f64)>,
 }
 
 /// The draws of Monte Carlo draw `r` at grid point `p` (the order of
 /// [`crate::montecarlo`]: disturbance, e1 (a fixed e1 takes no draw), e2, plant
-/// parameters), the same numbers as the sweep's runs.
+/// parameters): the one definition, used by the sweep's runs and by merge's check.
 pub(super) fn draws(sweep: &Sweep, p: &Point, r: u64) -> RunDraws {
     let Some(mc) = &sweep.manifest.monte_carlo else {
         return RunDraws {
@@ -68,8 +68,8 @@ pub(super) fn draws(sweep: &Sweep, p: &Point, r: u64) -> RunDraws {
     let params = mc
         .plant
         .iter()
-        .flat_map(|pl| pl.params.values())
-        .map(|draw| d.draw(*draw))
+        .flat_map(|pl| pl.params.iter())
+        .map(|(name, draw)| (name.clone(), d.draw(*draw)))
         .collect();
     RunDraws {
         x0,
@@ -108,7 +108,7 @@ pub(super) fn check_row(
     expect.seed = d.seed;
     expect.dist = d.dist;
     expect.x0 = d.x0;
-    expect.params = d.params;
+    expect.params = d.params.into_iter().map(|(_, v)| v).collect();
     let exp_cells = cells(m, &expect);
     for c in seed_col..metric_col {
         let (got, exp) = (raw.get(c).unwrap_or_default(), exp_cells.get(c));

@@ -173,14 +173,7 @@ pub fn robustness_spec(
             let (params, hold) = scn.uncertainty.draw(|| draws.unit());
             let mut acc = MetricsAcc::new(spec.gain.eps);
             let stop = match scn.law(spec, x0) {
-                Ok(law) if scn.uncertainty.is_empty() => scn.simulate(&law, &dist, x0, &mut acc),
-                Ok(law) => match scn.plant_with(&params) {
-                    Ok(plant) => {
-                        let h = hold.unwrap_or(scn.deploy.hold);
-                        scn.simulate_varied(&plant, h, &law, &dist, x0, &mut acc)
-                    }
-                    Err(_) => Stop::NonFinite { t: 0.0 },
-                },
+                Ok(law) => scn.simulate_in_box((&params, hold), &law, &dist, x0, &mut acc),
                 Err(_) => Stop::NonFinite { t: 0.0 },
             };
             let m = acc.finish();
