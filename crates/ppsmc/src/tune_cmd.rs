@@ -278,12 +278,17 @@ pub fn run(scenario: &str, o: &TuneOptions, out: Option<&Path>) -> Result<u8, Fa
     if let Some(st) = &res.certificate {
         if st.certified {
             println!(
-                "  certified: `ppsmc check` exits 0 on this design: envelope certified at the initial condition(s) under |u| <= u_max (tube bound U <= u_max; {} candidate(s) tried)",
+                "  certified: `ppsmc check` exits 0 on this design: envelope certified at the initial condition(s) under |u| <= u_max ({}; {} candidate(s) tried)",
+                if st.saturated {
+                    "U > u_max, so saturation may act: the saturated loop's certificate, saturated_envelope"
+                } else {
+                    "tube bound U <= u_max: saturation never acts"
+                },
                 st.tried
             );
         } else {
             println!(
-                "  not certified: none of the {} best distinct candidates of the search has a tube bound U <= u_max = {} (the smallest found: U = {}), so no design in this search space passes `ppsmc check` at the limit; the envelope under saturation rests on simulation (nominal and robustness runs, `ppsmc falsify`).",
+                "  not certified: none of the {} best distinct candidates of the search has a tube bound U <= u_max = {} (the smallest found: U = {}) or a saturated loop's certificate, so no design in this search space passes `ppsmc check` at the limit; the envelope under saturation rests on simulation (nominal and robustness runs, `ppsmc falsify`).",
                 st.tried,
                 res.u_max.map_or("-".into(), crate::format::fmt3),
                 crate::format::fmt3(st.best_u)

@@ -75,21 +75,24 @@ pub struct CertifiedSet {
 
 /// The law's numbers the tube needs.
 #[derive(Debug, Clone, Copy)]
-struct Ctx {
+pub(super) struct Ctx {
     barrier: bool,
     c: f64,
     wn2: f64,
     damp: f64,
-    d_max: f64,
+    pub(super) d_max: f64,
     rho0: f64,
     rho_inf: f64,
     lambda: f64,
     t_end: f64,
     design: Design,
+    /// The actuator limit of the saturated loop's tube (docs/certificates.md, section
+    /// 3b); `None` for the unsaturated loop.
+    pub(super) sat: Option<f64>,
 }
 
 impl Ctx {
-    fn new(scn: &Scenario, d: &Design) -> Option<Self> {
+    pub(super) fn new(scn: &Scenario, d: &Design) -> Option<Self> {
         let (wn2, damp) = match scn.model_plant() {
             BuiltPlant::Integrator(_) => (0.0, 0.0),
             BuiltPlant::Oscillator(p) => {
@@ -114,6 +117,7 @@ impl Ctx {
             lambda: scn.ppf.lambda(),
             t_end: scn.sim.t_end,
             design: *d,
+            sat: None,
         })
     }
     /// rho and rho' over a time interval.
@@ -160,6 +164,33 @@ impl Ctx {
         }
         out.unwrap_or(Iv::point(0.0))
     }
+    /// An upper bound of s' over an interval of s: -phi(s) + d_max, or under saturation
+    /// clamp(-phi, -u_max - B, u_max - B) + d_max with B the least assumed u_eq
+    /// (section 3b).
+    fn s_rate_up(&self, s: Iv, sat: Option<&super::saturated::SatBounds>) -> f64 {
+        let x = -self.phi(s).lo;
+        let x = match sat {
+            None => x,
+            Some(b) => {
+                let lo = b.least(s);
+                x.clamp(-b.u_max - lo, b.u_max - lo)
+            }
+        };
+        x + self.d_max
+    }
+    /// An upper bound of (-s)' over an interval of s: phi(s) + d_max, or under
+    /// saturation clamp(phi, A - u_max, A + u_max) + d_max with A the largest assumed u_eq.
+    fn s_rate_down(&self, s: Iv, sat: Option<&super::saturated::SatBounds>) -> f64 {
+        let x = self.phi(s).hi;
+        let x = match sat {
+            None => x,
+            Some(b) => {
+                let hi = b.most(s);
+                x.clamp(hi - b.u_max, hi + b.u_max)
+            }
+        };
+        x + self.d_max
+    }
     /// F(t, y, s) of the y-dynamics.
     fn f_y(&self, t: Iv, y: Iv, s: Iv) -> Iv {
         let (rho, rho_dot) = self.rho(t);
@@ -177,6 +208,11 @@ impl Ctx {
     }
     /// u_unsat over a box (g = 1 for the integrator and oscillator).
     fn u(&self, t: Iv, y: Iv, s: Iv) -> Iv {
+        self.u_eq(t, y, s).sub(self.phi(s))
+    }
+    /// The equivalent command u_eq = u_unsat + phi(s) (everything but the switching
+    /// term) over a box.
+    pub(super) fn u_eq(&self, t: Iv, y: Iv, s: Iv) -> Iv {
         let (rho, rho_dot) = self.rho(t);
         let psi = if self.barrier { y.erf() } else { y };
         let e1 = rho.mul(psi);
@@ -193,7 +229,7 @@ impl Ctx {
         } else {
             inner.scale(self.c).div(rho)
         };
-        minus_f.sub(coupling).sub(self.phi(s))
+        minus_f.sub(coupling)
     }
 }
 
@@ -230,30 +266,49 @@ fn substeps(z: f64, dt: f64, f: impl Fn(Iv) -> f64) -> Option<(f64, Iv)> {
     Some((z, hull))
 }
 
+/// One slab of the tube from z = [s_lo, s_hi, y_lo, y_hi] at its start, with the s rates
+/// of the unsaturated loop or of the saturated loop with u_eq's bounds `sat` on the
+/// slab: the end state, the y-hull and the s-hull.
+pub(super) fn slab(
+    ctx: &Ctx,
+    t: Iv,
+    dt: f64,
+    z: [f64; 4],
+    sat: Option<&super::saturated::SatBounds>,
+) -> Option<([f64; 4], Iv, Iv)> {
+    let [s_lo, s_hi, y_lo, y_hi] = z;
+    let (sh, sh_hull) = substeps(s_hi, dt, |s| ctx.s_rate_up(s, sat))?;
+    let (sl, sl_hull) = substeps(-s_lo, dt, |z| ctx.s_rate_down(z.neg(), sat))?;
+    let s_max = Iv::point(sh_hull.hi);
+    let s_min = Iv::point(-sl_hull.hi);
+    let (yh, yh_hull) = upper_slab(y_hi, dt, |y| ctx.f_y(t, y, s_max).hi)?;
+    let (yl, yl_hull) = upper_slab(-y_lo, dt, |z| ctx.f_y(t, z.neg(), s_min).neg().hi)?;
+    let yb = Iv::new(-yl_hull.hi, yh_hull.hi);
+    Some(([-sl, sh, -yl, yh], yb, Iv::new(-sl_hull.hi, sh_hull.hi)))
+}
+
 /// The tube: per slab, (t, y-hull, s-hull); and the tail after t_end.
-type Tube = Vec<(Iv, Iv, Iv)>;
+pub(super) type Tube = Vec<(Iv, Iv, Iv)>;
 
 /// The tube from initial boxes y0 and s0, or None when it is not bounded.
-fn tube(ctx: &Ctx, y0: Iv, s0: Iv) -> Option<Tube> {
+pub(super) fn tube(ctx: &Ctx, y0: Iv, s0: Iv) -> Option<Tube> {
     let dt = ctx.t_end / SLABS as f64;
-    let (mut s_lo, mut s_hi, mut y_lo, mut y_hi) = (s0.lo, s0.hi, y0.lo, y0.hi);
+    let mut z = [s0.lo, s0.hi, y0.lo, y0.hi];
     let mut out = Vec::with_capacity(SLABS + 1);
     let y_cap = if ctx.barrier { 6.0 } else { 1.0 };
     for k in 0..SLABS {
         let t = Iv::new(k as f64 * dt, ((k + 1) as f64 * dt).min(ctx.t_end));
-        let (sh, sh_hull) = substeps(s_hi, dt, |s| -ctx.phi(s).lo + ctx.d_max)?;
-        let (sl, sl_hull) = substeps(-s_lo, dt, |z| ctx.phi(z.neg()).hi + ctx.d_max)?;
-        let s_max = Iv::point(sh_hull.hi);
-        let s_min = Iv::point(-sl_hull.hi);
-        let (yh, yh_hull) = upper_slab(y_hi, dt, |y| ctx.f_y(t, y, s_max).hi)?;
-        let (yl, yl_hull) = upper_slab(-y_lo, dt, |z| ctx.f_y(t, z.neg(), s_min).neg().hi)?;
-        let yb = Iv::new(-yl_hull.hi, yh_hull.hi);
+        let (next, yb, sb) = match ctx.sat {
+            None => slab(ctx, t, dt, z, None)?,
+            Some(u_max) => super::saturated::slab_saturated(ctx, t, dt, z, u_max)?,
+        };
         if !(yb.mag() < y_cap) {
             return None;
         }
-        out.push((t, yb, Iv::new(-sl_hull.hi, sh_hull.hi)));
-        (s_lo, s_hi, y_lo, y_hi) = (-sl, sh, -yl, yh);
+        out.push((t, yb, sb));
+        z = next;
     }
+    let [s_lo, s_hi, y_lo, y_hi] = z;
     // After t_end: |s| <= max(|s|, r*) and |y| inside the static root with R(t_end).
     let r = ctx.design.r_star(ctx.d_max)?;
     let s_top = s_lo.abs().max(s_hi.abs()).max(r);
@@ -268,11 +323,18 @@ fn tube(ctx: &Ctx, y0: Iv, s0: Iv) -> Option<Tube> {
     if !(y_top < y_cap) {
         return None;
     }
-    out.push((
+    let tail = (
         Iv::new(ctx.t_end, f64::INFINITY),
         Iv::new(-y_top, y_top),
         Iv::new(-s_top, s_top),
-    ));
+    );
+    // Saturated: |s| keeps decreasing outside r* only with authority > d_max there.
+    if let Some(u_max) = ctx.sat
+        && !super::saturated::local_bounds(ctx, tail.0, tail.1, tail.2, u_max).reaches(ctx.d_max)
+    {
+        return None;
+    }
+    out.push(tail);
     Some(out)
 }
 
@@ -302,23 +364,44 @@ impl Ord for Cell {
     }
 }
 
+/// The command or the equivalent command over a box ([`Ctx::u`], [`Ctx::u_eq`]).
+pub(super) type Of = fn(&Ctx, Iv, Iv, Iv) -> Iv;
+
 /// sup |u| over the tube by branch and bound; stops early once the answer to
 /// "sup <= threshold" is known (when a threshold is given).
 fn sup_u(ctx: &Ctx, tube: &Tube, threshold: Option<f64>) -> (f64, f64, usize) {
+    sup_of(ctx, Ctx::u, false, tube, threshold)
+}
+
+/// sup |of| (sup of, when `signed`) over the tube by branch and bound ([`sup_u`]):
+/// (upper bound, sampled lower bound, boxes).
+pub(super) fn sup_of(
+    ctx: &Ctx,
+    of: Of,
+    signed: bool,
+    tube: &Tube,
+    threshold: Option<f64>,
+) -> (f64, f64, usize) {
     let mid = |b: Iv| if b.hi.is_finite() { b.mid() } else { b.lo };
     let point = |t: Iv, y: Iv, s: Iv| {
-        ctx.u(Iv::point(mid(t)), Iv::point(y.mid()), Iv::point(s.mid()))
-            .mid()
-            .abs()
+        let v = of(
+            ctx,
+            Iv::point(mid(t)),
+            Iv::point(y.mid()),
+            Iv::point(s.mid()),
+        )
+        .mid();
+        if signed { v } else { v.abs() }
     };
     let mut heap = BinaryHeap::new();
-    let mut lower = 0.0_f64;
+    let mut lower = if signed { f64::NEG_INFINITY } else { 0.0_f64 };
     let mut evals = 0;
     let ext = tube.iter().fold((0.0_f64, 0.0_f64), |a, (_, y, s)| {
         (a.0.max(y.width()), a.1.max(s.width()))
     });
     let push = |heap: &mut BinaryHeap<Cell>, lower: &mut f64, t: Iv, y: Iv, s: Iv| {
-        let ub = ctx.u(t, y, s).mag();
+        let v = of(ctx, t, y, s);
+        let ub = if signed { v.hi } else { v.mag() };
         *lower = lower.max(point(t, y, s));
         heap.push(Cell {
             ub: if ub.is_nan() { f64::INFINITY } else { ub },
@@ -333,9 +416,13 @@ fn sup_u(ctx: &Ctx, tube: &Tube, threshold: Option<f64>) -> (f64, f64, usize) {
     }
     let dt = ctx.t_end / SLABS as f64;
     while let Some(c) = heap.pop() {
-        let done = c.ub <= lower * (1.0 + REL_TOL) + 1e-12
-            || threshold.is_some_and(|th| lower > th || c.ub <= th)
-            || evals >= MAX_EVALS;
+        let close = if signed {
+            c.ub <= lower + REL_TOL * lower.abs() + 1e-12
+        } else {
+            c.ub <= lower * (1.0 + REL_TOL) + 1e-12
+        };
+        let done =
+            close || threshold.is_some_and(|th| lower > th || c.ub <= th) || evals >= MAX_EVALS;
         if done {
             return (c.ub, lower, evals);
         }
@@ -365,8 +452,18 @@ fn sup_u(ctx: &Ctx, tube: &Tube, threshold: Option<f64>) -> (f64, f64, usize) {
     (lower, lower, evals)
 }
 
+/// The bound on sup |e1|/rho over the tube.
+pub(super) fn tube_peak(ctx: &Ctx, tube: &Tube) -> f64 {
+    let y_top = tube.iter().map(|(_, y, _)| y.mag()).fold(0.0, f64::max);
+    if ctx.barrier {
+        Iv::point(y_top).erf().hi
+    } else {
+        y_top
+    }
+}
+
 /// The tube's initial boxes from a box of (e1, e2).
-fn initial_box(ctx: &Ctx, e1: Iv, e2: Iv) -> Option<(Iv, Iv)> {
+pub(super) fn initial_box(ctx: &Ctx, e1: Iv, e2: Iv) -> Option<(Iv, Iv)> {
     let rho0 = ctx.rho0;
     let y0 = if ctx.barrier {
         let a = xi_from_x(e1.lo, rho0).ok()?;
@@ -402,12 +499,7 @@ pub fn command_bound(
     let Some(tube) = tube(&ctx, y0, s0) else {
         return Some(inf);
     };
-    let y_top = tube.iter().map(|(_, y, _)| y.mag()).fold(0.0, f64::max);
-    let peak = if ctx.barrier {
-        Iv::point(y_top).erf().hi
-    } else {
-        y_top
-    };
+    let peak = tube_peak(&ctx, &tube);
     let (upper, lower, boxes) = sup_u(&ctx, &tube, threshold);
     Some(CommandBound {
         upper,
@@ -415,6 +507,23 @@ pub fn command_bound(
         peak,
         boxes,
     })
+}
+
+/// The largest r in [0, cap] with ok(r), by bisection to `tol` (ok(0) assumed).
+fn bisect(ok: impl Fn(f64) -> bool, cap: f64, tol: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, cap);
+    if ok(cap) {
+        lo = cap;
+    }
+    while hi - lo > tol && lo < cap {
+        let m = 0.5 * (lo + hi);
+        if ok(m) {
+            lo = m;
+        } else {
+            hi = m;
+        }
+    }
+    lo
 }
 
 /// The certified set around x0 for design `d` with actuator limit `u_max`: the
@@ -432,25 +541,10 @@ pub fn certified_set(scn: &Scenario, d: &Design, x0: [f64; 2], u_max: f64) -> Op
         .is_some_and(|b| b.upper <= u_max && b.peak < 1.0)
     };
     let at_point = command_bound(scn, d, (x0[0], x0[0]), (x0[1], x0[1]), None)?;
-    let radius = if at_point.upper <= u_max && at_point.peak < 1.0 {
+    let radius = (at_point.upper <= u_max && at_point.peak < 1.0).then(|| {
         let cap = (scn.ppf.rho0() - x0[0].abs()) * (1.0 - 1e-9);
-        let tol = 1e-3 * scn.ppf.rho0();
-        let (mut lo, mut hi) = (0.0, cap);
-        if ok(cap) {
-            lo = cap;
-        }
-        while hi - lo > tol && lo < cap {
-            let m = 0.5 * (lo + hi);
-            if ok(m) {
-                lo = m;
-            } else {
-                hi = m;
-            }
-        }
-        Some(lo)
-    } else {
-        None
-    };
+        bisect(ok, cap, 1e-3 * scn.ppf.rho0())
+    });
     Some(CertifiedSet {
         center: x0,
         radius,

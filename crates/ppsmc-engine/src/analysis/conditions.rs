@@ -411,22 +411,7 @@ fn point(scn: &Scenario, d: Design, x0: State, tube: bool) -> (Point, Vec<Condit
     if d.kind != LawKind::NonPpf {
         v.push(envelope(&d, &cert, s0, (dbar_out, dbar_out_name), scn));
         if let Some(u_max) = d.u_max {
-            v.push(Condition::new(
-                Id::UBoundWithinLimit,
-                "derived in the ppsmc_engine::analysis docs (actuator limit)",
-                ("U (bound on |u|)", cert.u_bound),
-                Relation::Le,
-                ("u_max", u_max),
-                Facts::UBound {
-                    kind: d.kind,
-                    certified: cert.peak < 1.0,
-                    sampled: cert.u_sampled,
-                    u_box: cert.u_box,
-                    u_lower: cert.u_lower,
-                    radius: cert.radius,
-                    x0: [x0[0], x0[1]],
-                },
-            ));
+            v.push(actuator_limit(scn, &d, &cert, x0, u_max, tube));
         }
     }
     let p = Point {
@@ -438,6 +423,62 @@ fn point(scn: &Scenario, d: Design, x0: State, tube: bool) -> (Point, Vec<Condit
         dbar_out_name,
     };
     (p, v)
+}
+
+/// The actuator limit's condition: `u_bound_within_limit` (U <= u_max: saturation never
+/// acts), or, when U > u_max and the saturated loop's certificate holds from x0,
+/// `saturated_envelope` (docs/certificates.md, section 3b).
+fn actuator_limit(
+    scn: &Scenario,
+    d: &Design,
+    cert: &Certificate,
+    x0: State,
+    u_max: f64,
+    tube: bool,
+) -> Condition {
+    let x = [x0[0], x0[1]];
+    let sat = (tube && cert.peak < 1.0 && cert.u_bound > u_max)
+        .then(|| super::saturated_set(scn, d, x, u_max))
+        .flatten();
+    if let Some(set) = sat.filter(|s| s.at_point.certified()) {
+        let peak_on_set = set.radius.map_or(set.at_point.peak, |r| {
+            super::saturated_bound(scn, d, (x[0] - r, x[0] + r), (x[1] - r, x[1] + r), u_max)
+                .map_or(f64::INFINITY, |b| b.peak)
+        });
+        return Condition::new(
+            Id::SaturatedEnvelope,
+            "docs/certificates.md, section 3b (the saturated loop)",
+            (
+                "P_sat (bound on |e1|/rho under |u| <= u_max)",
+                set.at_point.peak,
+            ),
+            Relation::Lt,
+            ("envelope", 1.0),
+            Facts::Saturated {
+                u_bound: cert.u_bound,
+                radius: set.radius,
+                peak_on_set,
+                x0: x,
+            },
+        );
+    }
+    Condition::new(
+        Id::UBoundWithinLimit,
+        "derived in the ppsmc_engine::analysis docs (actuator limit)",
+        ("U (bound on |u|)", cert.u_bound),
+        Relation::Le,
+        ("u_max", u_max),
+        Facts::UBound {
+            kind: d.kind,
+            certified: cert.peak < 1.0,
+            sampled: cert.u_sampled,
+            u_box: cert.u_box,
+            u_lower: cert.u_lower,
+            radius: cert.radius,
+            x0: x,
+            saturated_peak: sat.map(|s| s.at_point.peak),
+        },
+    )
 }
 
 /// `envelope_certificate`.

@@ -122,6 +122,7 @@ pub mod deployed;
 mod design;
 mod interval;
 mod report;
+mod saturated;
 mod types;
 
 pub use bounds::{Probe, ProbedRun, run_bounds, run_summary, simulate_point};
@@ -136,6 +137,7 @@ pub use design::{
 };
 pub use interval::Iv;
 pub use report::{CheckReport, ReportItem};
+pub use saturated::{SatBounds, SaturatedBound, SaturatedSet, saturated_bound, saturated_set};
 pub use types::{
     Bound, BoundFacts, BoundId, BoundStatus, Condition, ConditionId, Facts, Premise, Relation,
     RunPremises, RunSummary, Setup, Side,

@@ -89,6 +89,9 @@ pub enum ConditionId {
     EnvelopeCertificate,
     /// `u_bound_within_limit`: U <= u_max.
     UBoundWithinLimit,
+    /// `saturated_envelope`: P_sat < 1, the saturated loop's certificate (stated in
+    /// place of `u_bound_within_limit` when U > u_max and it holds).
+    SaturatedEnvelope,
     /// `sample_period_tube`: ts < ts_max (sampled control, docs/deployment.md).
     SamplePeriodTube,
 }
@@ -106,6 +109,7 @@ impl ConditionId {
             ConditionId::SurfaceInvariance => "surface_invariance",
             ConditionId::EnvelopeCertificate => "envelope_certificate",
             ConditionId::UBoundWithinLimit => "u_bound_within_limit",
+            ConditionId::SaturatedEnvelope => "saturated_envelope",
             ConditionId::SamplePeriodTube => "sample_period_tube",
         }
     }
@@ -218,6 +222,21 @@ pub enum Facts {
         u_lower: Option<f64>,
         /// The certified set's half-width r around x0.
         radius: Option<f64>,
+        /// x0.
+        x0: [f64; 2],
+        /// The saturated loop's P from x0 when it was tried (U > u_max): infinite when
+        /// its tube is not bounded.
+        saturated_peak: Option<f64>,
+    },
+    /// `saturated_envelope`: the unsaturated bound U (> u_max) and the saturated
+    /// loop's certified set.
+    Saturated {
+        /// The unsaturated tube bound U (> u_max: saturation acts).
+        u_bound: f64,
+        /// The certified set's half-width r around x0 (None: only x0 itself).
+        radius: Option<f64>,
+        /// P_sat over X(r) (the point's P_sat when r is None).
+        peak_on_set: f64,
         /// x0.
         x0: [f64; 2],
     },

@@ -122,3 +122,39 @@ fn finds_no_exit_inside_the_certified_set_over_the_uncertainty_box() {
     let ms: Vec<f64> = rep.families.iter().map(|c| c.params[0].1).collect();
     assert!(ms.iter().all(|m| (0.9..=1.1).contains(m)), "{ms:?}");
 }
+
+/// The design `check` certifies under saturation (U > u_max, `saturated_envelope`): the
+/// search inside its saturated certified set finds no exit and no J_peak above P_sat,
+/// while the command does reach the limit.
+#[test]
+fn finds_no_exit_inside_the_saturated_certified_set() {
+    let scn = scenario::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/examples/paper-second-order-saturated-certified.toml"
+    ))
+    .unwrap();
+    let d = Design::new(&scn, &scn.controllers[0], scn.initial[0]).unwrap();
+    let x0 = [2.0, -0.3];
+    let u_max = 6.097;
+    let r = crate::analysis::saturated_set(&scn, &d, x0, u_max)
+        .unwrap()
+        .radius
+        .unwrap();
+    let (e1, e2) = ([x0[0] - r, x0[0] + r], [x0[1] - r, x0[1] + r]);
+    let p = crate::analysis::saturated_bound(&scn, &d, (e1[0], e1[1]), (e2[0], e2[1]), u_max)
+        .unwrap()
+        .peak;
+    let opts = FalsifyOptions {
+        budget: 300,
+        e1: Some(e1),
+        e2: Some(e2),
+        ..FalsifyOptions::default()
+    };
+    let rep = falsify(&scn, &opts, &quiet).unwrap();
+    assert!(
+        !rep.worst.left_envelope && rep.worst.j_peak <= p && p < 1.0,
+        "{:?} P_sat {p}",
+        rep.worst
+    );
+    assert!(rep.worst.peak_u >= u_max * (1.0 - 1e-9), "{:?}", rep.worst);
+}

@@ -214,14 +214,17 @@ pub struct TuneOutcome {
 }
 
 /// The certify stage: the best candidates, in order, tried against the tube
-/// certificate (`u_bound_within_limit` with the interval command bound) at every
-/// feasible initial condition.
+/// certificate (`u_bound_within_limit` with the interval command bound, else the
+/// saturated loop's `saturated_envelope`) at every feasible initial condition.
 #[derive(Debug, Clone, Serialize)]
 pub struct CertifyStage {
     /// Distinct candidates tried.
     pub tried: usize,
     /// Whether the chosen design is certified under |u| <= u_max.
     pub certified: bool,
+    /// Whether that certificate is the saturated loop's (`saturated_envelope`: U > u_max,
+    /// saturation acts) at some initial condition.
+    pub saturated: bool,
     /// The smallest tube bound U found among the tried candidates (the largest over
     /// its initial conditions), next to u_max.
     pub best_u: f64,
@@ -249,8 +252,11 @@ fn distinct(cands: &[Cand], limit: usize) -> impl Iterator<Item = &Cand> {
 /// Candidates the certify stage may try.
 const CERTIFY_CANDIDATES: usize = 200;
 
-/// The tube bound of `spec` at every x0 (the largest), with early decision at u_max.
-fn tube_u(sp: &Space<'_>, spec: &ControllerSpec, u_max: f64) -> Option<f64> {
+/// The tube bound of `spec` at every x0 (the largest U, with early decision at u_max),
+/// and whether every x0 is certified under |u| <= u_max: by U <= u_max (saturation never
+/// acts) or, where U > u_max, by the saturated loop's certificate (`saturated_envelope`);
+/// the last flag says whether any x0 needed the latter.
+fn tube_u(sp: &Space<'_>, spec: &ControllerSpec, u_max: f64) -> Option<(f64, bool, bool)> {
     let def = ControllerDef {
         key: "certified".into(),
         label: String::new(),
@@ -259,19 +265,26 @@ fn tube_u(sp: &Space<'_>, spec: &ControllerSpec, u_max: f64) -> Option<f64> {
     // Under model mismatch the tube is that of the candidate's own d_eff.
     let (eff, _) = analysis::deployed::effective(sp.scn, &def).ok()?;
     let scn = eff.as_ref();
-    let mut worst = 0.0_f64;
+    let (mut worst, mut saturated) = (0.0_f64, false);
     for x in &sp.x0s {
         let d = Design::new(scn, &def, *x).ok()?;
         let b = analysis::command_bound(scn, &d, (x[0], x[0]), (x[1], x[1]), Some(u_max))?;
-        worst = worst.max(if b.peak < 1.0 { b.upper } else { f64::INFINITY });
-        if worst > u_max {
-            break;
+        let u = if b.peak < 1.0 { b.upper } else { f64::INFINITY };
+        worst = worst.max(u);
+        if u > u_max {
+            let sat = u.is_finite()
+                && analysis::saturated_bound(scn, &d, (x[0], x[0]), (x[1], x[1]), u_max)
+                    .is_some_and(|s| s.certified());
+            if !sat {
+                return Some((worst, false, saturated));
+            }
+            saturated = true;
         }
     }
-    Some(worst)
+    Some((worst, true, saturated))
 }
 
-/// The first candidate (best first) that the tube certifies under u_max.
+/// The first candidate (best first) certified under u_max (see [`tube_u`]).
 fn certify<'c>(
     sp: &Space<'_>,
     cands: &'c [Cand],
@@ -281,12 +294,13 @@ fn certify<'c>(
     let mut best_u = f64::INFINITY;
     for c in distinct(cands, CERTIFY_CANDIDATES) {
         tried += 1;
-        let u = tube_u(sp, &sp.spec(c.law, &c.x), u_max)?;
+        let (u, certified, saturated) = tube_u(sp, &sp.spec(c.law, &c.x), u_max)?;
         best_u = best_u.min(u);
-        if u <= u_max {
+        if certified {
             let st = CertifyStage {
                 tried,
                 certified: true,
+                saturated,
                 best_u,
             };
             return Some((Some(c), st));
@@ -295,6 +309,7 @@ fn certify<'c>(
     let st = CertifyStage {
         tried,
         certified: false,
+        saturated: false,
         best_u,
     };
     Some((None, st))

@@ -80,7 +80,9 @@ pub fn enforced(id: ConditionId, mixed: bool) -> bool {
         | ConditionId::EnvelopeCertificate => true,
         ConditionId::TInWithinHorizon => mixed,
         ConditionId::SamplePeriodTube => true,
-        ConditionId::InitialFeasible | ConditionId::UBoundWithinLimit => false,
+        ConditionId::InitialFeasible
+        | ConditionId::UBoundWithinLimit
+        | ConditionId::SaturatedEnvelope => false,
     }
 }
 

@@ -74,9 +74,14 @@ pub(super) fn condition_detail(c: &analysis::Condition) -> String {
         (_, Facts::TIn { inner: InnerLaw::Gaussian { .. } }) => "the Gaussian corollary's settling bound (with the tube width eps; the paper prints eps0, docs/paper-notes.md#claim-4) must fall within the horizon; none exists unless Lambda sqrt(pi/2) > dbar".into(),
         (ConditionId::SurfaceInvariance, _) => "Psi(xi) = e1/rho, so s = e2 + (c/rho) e1 is a linear time-varying surface; on s = 0, d/dt(e1/rho) = -(c + rho')(e1/rho)/rho grows while c < -rho'(t)".into(),
         (_, Facts::Envelope { .. }) => envelope_detail(&c.facts),
-        (_, Facts::UBound { kind, certified, sampled, u_lower, .. }) => {
+        (_, Facts::UBound { kind, certified, sampled, u_lower, saturated_peak, .. }) => {
             let tube = u_lower.is_some();
-            u_bound_detail(kind, certified, (sampled, tube), c.holds) + &tube_detail(&c.facts, c.holds)
+            u_bound_detail(kind, certified, (sampled, tube), c.holds)
+                + &tube_detail(&c.facts, c.holds)
+                + &saturated_tried(saturated_peak)
+        }
+        (_, Facts::Saturated { u_bound, radius, peak_on_set, x0 }) => {
+            saturated_detail(u_bound, radius, peak_on_set, x0)
         }
         _ => String::new(),
     }
@@ -179,6 +184,38 @@ fn envelope_detail(facts: &Facts) -> String {
     format!(
         "{detail}{rounding}{tube}. Assumes the unsaturated law in continuous time (see u_bound_within_limit)."
     )
+}
+
+/// `saturated_envelope`: what the saturated loop's certificate states.
+fn saturated_detail(u_bound: f64, radius: Option<f64>, peak_on_set: f64, x0: [f64; 2]) -> String {
+    let set = match radius {
+        Some(r) => format!(
+            "Envelope certified for x0 in X = [{}, {}] x [{}, {}] (r = {}) under |u| <= u_max, with |e1|/rho <= {} on X",
+            num(Some(x0[0] - r)),
+            num(Some(x0[0] + r)),
+            num(Some(x0[1] - r)),
+            num(Some(x0[1] + r)),
+            num(Some(r)),
+            num(Some(peak_on_set)),
+        ),
+        None => "Envelope certified from x0 itself under |u| <= u_max (no box around it)".into(),
+    };
+    format!(
+        "the unsaturated command could reach U = {} > u_max on the tube, so saturation may act. Under the limit, s' = clamp(-phi(s), -u_max - u_eq, u_max - u_eq) + d with u_eq the equivalent command; the tube of every trajectory from x0 under |d| <= d_max is built slab by slab with interval bounds on u_eq, and P_sat bounds |e1|/rho on it (docs/certificates.md, section 3b). {set}. Assumes the loop in continuous time; the discretisation is verified by simulation only.",
+        num(Some(u_bound)),
+    )
+}
+
+/// The note on the saturated loop's certificate when it was tried and failed.
+fn saturated_tried(peak: Option<f64>) -> String {
+    match peak {
+        None => String::new(),
+        Some(p) if p.is_finite() => format!(
+            " The saturated loop's certificate (docs/certificates.md, section 3b) was tried as well: its bound P_sat = {} is not < 1.",
+            num(Some(p))
+        ),
+        Some(_) => " The saturated loop's certificate (docs/certificates.md, section 3b) was tried as well: its tube from x0 is not bounded (the equivalent command alone exceeds u_max where the tube reaches the sliding surface), so nothing is certified under saturation.".into(),
+    }
 }
 
 /// The tube's part of `u_bound_within_limit`: the box bound it replaces, the sampled
