@@ -134,7 +134,7 @@ pub use design::{
     Certificate, Design, barrier_xi_root, certificate, certificate_with_tube, model_bound, sigma,
     u_bound,
 };
-pub use interval::Iv;
+pub use interval::{Iv, next_down, next_up};
 pub use report::{CheckReport, ReportItem};
 pub use types::{
     Bound, BoundFacts, BoundId, BoundStatus, Condition, ConditionId, Facts, Premise, Relation,

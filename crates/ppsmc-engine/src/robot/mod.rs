@@ -10,6 +10,7 @@
 mod build;
 mod run;
 pub mod theory;
+pub mod workspace;
 
 pub use build::{JointSetup, RobotController, RobotScenario, RobotSetups};
 pub use run::{RobotMetricsFile, RobotOutput, RobotRun, RobotRunMetrics, run_robot};
