@@ -216,33 +216,24 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
     }
 }
 
-/// Robot scenarios run with `ppsmc run` only: `check`, `tune` and `falsify` say so
-/// (exit 2) instead of failing on the unknown `[robot]` table.
-fn refuse_robot(command: &Command) -> Result<(), Failure> {
-    let (name, scenario) = match command {
-        Command::Check { scenario, .. } => ("check", scenario),
-        Command::Tune { scenario, .. } => ("tune", scenario),
-        Command::Falsify { scenario, .. } => ("falsify", scenario),
-        _ => return Ok(()),
-    };
-    if !crate::robot_cmd::is_robot(scenario) {
-        return Ok(());
+/// Robot scenarios (a top-level `[robot]` table) have their own `check`, `tune` and
+/// `falsify` (docs/robots.md, "Checking, tuning and falsifying a robot"): `Some(exit
+/// code)` when `command` is one of them on a robot scenario.
+fn robot_dispatch(command: &Command) -> Option<Result<u8, Failure>> {
+    match command {
+        Command::Check { scenario, json } if crate::robot_cmd::is_robot(scenario) => {
+            Some(crate::robot_analysis_cmd::check(scenario, *json))
+        }
+        _ => None,
     }
-    Err(scenario::ScenarioError {
-        source_name: scenario.clone(),
-        key: Some("robot".into()),
-        line: None,
-        message: format!(
-            "a robot scenario runs with `ppsmc run {scenario}`; `ppsmc {name}` covers scalar plants only so far (the per-joint analysis is in docs/robots.md)"
-        ),
-    }
-    .into())
 }
 
 /// Runs a parsed command line; the error carries the exit code.
 pub fn run(cli: Cli) -> Result<u8, Failure> {
     warn_if_shadowed(&cli.command);
-    refuse_robot(&cli.command)?;
+    if let Some(code) = robot_dispatch(&cli.command) {
+        return code;
+    }
     match cli.command {
         Command::Check { scenario, json } => crate::check_cmd::run(&scenario, json),
         Command::Tune {

@@ -13,6 +13,7 @@ pub mod output;
 pub mod plots;
 pub mod progress;
 pub mod reproduce;
+pub mod robot_analysis_cmd;
 pub mod robot_cmd;
 pub mod run_cmd;
 pub mod sweep_cmd;

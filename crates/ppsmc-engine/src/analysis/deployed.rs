@@ -157,7 +157,12 @@ fn reference_range(scn: &Scenario) -> ([f64; 2], [f64; 2]) {
 
 /// The certified error box (|e1| <= E1, |e2| <= E2) and command bound of one design
 /// from one x0, or None when the certificate does not bound the state.
-pub(crate) fn error_box(scn: &Scenario, d: &Design, x0: State, cert: &Certificate) -> Option<[f64; 3]> {
+pub(crate) fn error_box(
+    scn: &Scenario,
+    d: &Design,
+    x0: State,
+    cert: &Certificate,
+) -> Option<[f64; 3]> {
     let rho0 = scn.ppf.rho0();
     let s = cert.s_bound;
     let (e1, e2) = match d.kind {

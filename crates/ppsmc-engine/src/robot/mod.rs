@@ -7,11 +7,16 @@
 //! Every per-joint key takes one value for every joint or an array with one value per
 //! joint: `c = 2.0` or `c = [2.0, 3.0]`; `[ppf]` or `[[ppf]]`.
 
+mod analysis;
 mod build;
 mod run;
 pub mod theory;
 pub mod workspace;
 
+pub use analysis::{
+    ControllerCheck, DeltaFacts, FixedPointStep, JointAnalysis, JointCert, Measured, RobotCheck,
+    check_robot, joint_scenario, robot_conditions,
+};
 pub use build::{JointSetup, RobotController, RobotScenario, RobotSetups};
 pub use run::{RobotMetricsFile, RobotOutput, RobotRun, RobotRunMetrics, run_robot};
 

@@ -123,7 +123,10 @@ fn sub_box(p: &ArmCoeffs, m: &ArmCoeffs, q1: Iv, q2: Iv, b: &ArmBox) -> ([f64; 2
         [pt(h0) + c * pt(2.0 * h1), pt(h2) + c * pt(h1)],
         [pt(h2) + c * pt(h1), pt(h2)],
     ];
-    let (w1, w2) = (Iv::new(b.qd[0][0], b.qd[0][1]), Iv::new(b.qd[1][0], b.qd[1][1]));
+    let (w1, w2) = (
+        Iv::new(b.qd[0][0], b.qd[0][1]),
+        Iv::new(b.qd[1][0], b.qd[1][1]),
+    );
     let quad = [w1 * w2 * pt(2.0) + w2.sqr(), -w1.sqr()];
     // (C_hat - C) q' = -(a1_hat - a1) sin q2 quad; C_hat q' = -a1_hat sin q2 quad.
     let dh = -(da1 * s);
@@ -196,7 +199,13 @@ mod tests {
 
     #[test]
     fn trig_enclosures_hold_dense_samples() {
-        for (lo, hi) in [(-0.3, 0.4), (1.0, 4.0), (-7.0, -6.0), (3.0, 3.2), (-1.7, 1.7)] {
+        for (lo, hi) in [
+            (-0.3, 0.4),
+            (1.0, 4.0),
+            (-7.0, -6.0),
+            (3.0, 3.2),
+            (-1.7, 1.7),
+        ] {
             let (c, s) = (cos_iv(Iv::new(lo, hi)), sin_iv(Iv::new(lo, hi)));
             let (mut cmin, mut cmax, mut smin, mut smax) = (9.0_f64, -9.0_f64, 9.0_f64, -9.0_f64);
             for k in 0..=10_000 {
@@ -207,8 +216,14 @@ mod tests {
             assert!(c.lo <= cmin && cmax <= c.hi, "{lo} {hi} {c:?}");
             assert!(s.lo <= smin && smax <= s.hi, "{lo} {hi} {s:?}");
             // Tight: within the sampling resolution and the widening.
-            assert!(cmin - c.lo < 1e-6 && c.hi - cmax < 1e-6, "{c:?} {cmin} {cmax}");
-            assert!(smin - s.lo < 1e-6 && s.hi - smax < 1e-6, "{s:?} {smin} {smax}");
+            assert!(
+                cmin - c.lo < 1e-6 && c.hi - cmax < 1e-6,
+                "{c:?} {cmin} {cmax}"
+            );
+            assert!(
+                smin - s.lo < 1e-6 && s.hi - smax < 1e-6,
+                "{s:?} {smin} {smax}"
+            );
         }
     }
 
