@@ -224,6 +224,36 @@ fn robot_dispatch(command: &Command) -> Option<Result<u8, Failure>> {
         Command::Check { scenario, json } if crate::robot_cmd::is_robot(scenario) => {
             Some(crate::robot_analysis_cmd::check(scenario, *json))
         }
+        Command::Tune {
+            scenario,
+            objective,
+            out,
+            budget,
+            robust_runs,
+            seed,
+            allow_saturation,
+            u_max,
+        } if crate::robot_cmd::is_robot(scenario) => {
+            if u_max.is_some() {
+                return Some(Err(scenario::ScenarioError {
+                    source_name: scenario.clone(),
+                    key: Some("u_max".into()),
+                    line: None,
+                    message: "--u-max is for scalar scenarios; a robot's torque limit is `u_max` of its controller in the file".into(),
+                }
+                .into()));
+            }
+            let mut o =
+                ppsmc_engine::tune::TuneOptions::with_budget((*budget).into(), (*objective).into());
+            o.robust_runs = *robust_runs;
+            o.seed = *seed;
+            o.allow_saturation = *allow_saturation;
+            Some(crate::robot_analysis_cmd::tune(
+                scenario,
+                &o,
+                out.as_deref(),
+            ))
+        }
         _ => None,
     }
 }

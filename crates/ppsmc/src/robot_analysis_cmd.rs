@@ -254,3 +254,71 @@ pub fn render_check(chk: &RobotCheck) -> String {
     );
     out
 }
+
+/// `ppsmc tune ROBOT.toml`: tunes the first PPF-aware controller per joint, prints the
+/// joints and the check of the tuned file, writes it to `out`. Exit code 0 when every
+/// joint met its command budget, 1 otherwise, 2 for invalid input.
+pub fn tune(
+    scenario: &str,
+    o: &ppsmc_engine::tune::TuneOptions,
+    out: Option<&std::path::Path>,
+) -> Result<u8, Failure> {
+    let scn = load(scenario)?;
+    let res = {
+        let _spinner = crate::progress::Spinner::new("tuning the joints");
+        robot::tune_robot(&scn, o)?
+    };
+    println!(
+        "ppsmc tune {}: controller `{}` per joint, objective {}, {} round(s)",
+        scn.name,
+        res.template,
+        o.objective.name(),
+        res.rounds
+    );
+    for j in &res.joints {
+        println!(
+            "  joint {}: D = {}, |u| budget {}: {}; c = {}, k0 = {}, k1 = {}, eps = {}, inner {:?}",
+            j.joint,
+            num(fin(j.d_bound)),
+            num(j.u_budget),
+            if j.met_limit {
+                format!("tuned, {} = {}", o.objective.name(), num(fin(j.objective)))
+            } else {
+                "no design at the budget: the template's gains are kept".into()
+            },
+            num(Some(j.c)),
+            num(Some(j.gain.k0)),
+            num(Some(j.gain.k1)),
+            num(Some(j.gain.eps)),
+            j.gain.inner
+        );
+    }
+    println!("\nconditions of the tuned file (ppsmc check):");
+    for c in res.check.conditions() {
+        let r = Condition::of(c);
+        let at = r.controller.clone().unwrap_or_default();
+        println!(
+            "  [{}] {} {at}: {}",
+            mark(r.holds),
+            r.name,
+            r.statement(true)
+        );
+    }
+    println!(
+        "  {}",
+        if res.check.exit_code() == 0 {
+            "every condition holds: `ppsmc check` exits 0 on the tuned file (it also compares the bounds with simulations)"
+        } else {
+            "some condition fails: see above (the envelope is then verified by simulation only)"
+        }
+    );
+    let text = toml::to_string(&res.file).context("serialising the tuned file")?;
+    match out {
+        Some(p) => {
+            crate::output::write_atomic(p, text.as_bytes())?;
+            println!("\nwrote {}", p.display());
+        }
+        None => println!("\n(no --out: the tuned scenario was not written)\n\n{text}"),
+    }
+    Ok(u8::from(!res.joints.iter().all(|j| j.met_limit)))
+}

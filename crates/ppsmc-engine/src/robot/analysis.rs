@@ -194,7 +194,7 @@ impl RobotCheck {
 }
 
 /// Entry i of a per-joint value.
-fn nth<T: Clone>(v: &PerJoint<T>, i: usize) -> Option<T> {
+pub(crate) fn nth<T: Clone>(v: &PerJoint<T>, i: usize) -> Option<T> {
     match v {
         PerJoint::One(x) => Some(x.clone()),
         PerJoint::Each(v) => v.get(i).cloned(),
@@ -203,7 +203,8 @@ fn nth<T: Clone>(v: &PerJoint<T>, i: usize) -> Option<T> {
 
 /// Joint i's scalar scenario: the stand-in double integrator, joint i's PPF and law
 /// (no actuator limit: the limit is on the torque), the joints' initial errors, and
-/// d_max = D_i (`d_analysis` = D_i under mismatch, so that it is named d_eff).
+/// d_max = D_i (`d_analysis` = D_i under mismatch, so that it is named d_eff); with
+/// the scalar file it was built from.
 pub fn joint_scenario(
     file: &RobotFile,
     spec: &RobotControllerSpec,
@@ -211,7 +212,7 @@ pub fn joint_scenario(
     e0: &[[f64; 2]],
     d: f64,
     mismatch: bool,
-) -> Result<Scenario, ScenarioError> {
+) -> Result<(Scenario, ScenarioFile), ScenarioError> {
     let name = format!("{}-joint-{}", file.name, i + 1);
     let missing = |key: &str| ScenarioError {
         source_name: name.clone(),
@@ -267,11 +268,11 @@ pub fn joint_scenario(
         reference: None,
         uncertainty: None,
     };
-    let mut scn = Scenario::from_file(f, None, &name)?;
+    let mut scn = Scenario::from_file(f.clone(), None, &name)?;
     if mismatch || !finite {
         scn.d_analysis = Some(d);
     }
-    Ok(scn)
+    Ok((scn, f))
 }
 
 /// The ranges of a reference over the horizon: [min q_d, max q_d], [min q_d', max q_d'],
@@ -293,6 +294,15 @@ fn reference_ranges(
     (q, qd, acc)
 }
 
+/// Joint i's initial errors (e_i(0), e_i'(0)), one per initial condition.
+pub(crate) fn initial_errors<B, const N: usize>(s: &JointSetup<B, N>, i: usize) -> Vec<[f64; 2]> {
+    let r0 = s.reference[i].eval(0.0);
+    s.initial
+        .iter()
+        .map(|(q, qd)| [q[i] - r0[0], qd[i] - r0[1]])
+        .collect()
+}
+
 /// The joints' scalar analyses of controller `ctl` with bounds `d`.
 fn joint_analyses<B, const N: usize>(
     scn: &RobotScenario,
@@ -304,13 +314,8 @@ fn joint_analyses<B, const N: usize>(
     let spec = &scn.file.controllers[key];
     let mut out = Vec::with_capacity(N);
     for (i, di) in d.iter().enumerate() {
-        let r0: Vec<[f64; 3]> = vec![s.reference[i].eval(0.0)];
-        let e0: Vec<[f64; 2]> = s
-            .initial
-            .iter()
-            .map(|(q, qd)| [q[i] - r0[0][0], qd[i] - r0[0][1]])
-            .collect();
-        let jscn = joint_scenario(&scn.file, spec, i, &e0, *di, mismatch)?;
+        let e0 = initial_errors(s, i);
+        let (jscn, _) = joint_scenario(&scn.file, spec, i, &e0, *di, mismatch)?;
         let def = &jscn.controllers[0];
         let a = analysis::analyse_controller(&jscn, def)?;
         let joint = scn.joint_names[i].clone();

@@ -11,6 +11,7 @@ mod analysis;
 mod build;
 mod run;
 pub mod theory;
+mod tune;
 pub mod workspace;
 
 pub use analysis::{
@@ -19,6 +20,7 @@ pub use analysis::{
 };
 pub use build::{JointSetup, RobotController, RobotScenario, RobotSetups};
 pub use run::{RobotMetricsFile, RobotOutput, RobotRun, RobotRunMetrics, run_robot};
+pub use tune::{JointTune, ROUNDS, RobotTune, RobotTuneError, tune_robot};
 
 use crate::scenario::{ReferenceSpec, ScenarioError, SignalSpec, locate_error};
 use indexmap::IndexMap;

@@ -149,6 +149,9 @@ pub struct TuneOptions {
     /// runs must never ask for more than u_max, so the unsaturated analysis of `check`
     /// applies along them).
     pub allow_saturation: bool,
+    /// Search this law only (default: every law of the plant's order); the per-joint
+    /// tuning of a robot keeps the controller's law.
+    pub only_law: Option<LawKind>,
 }
 
 impl TuneOptions {
@@ -172,6 +175,7 @@ impl TuneOptions {
             peak_limit: 1.0,
             search_u_max: true,
             allow_saturation: false,
+            only_law: None,
         }
     }
 }
@@ -460,6 +464,7 @@ pub fn tune(scn: &Scenario, src: &ScenarioFile, o: &TuneOptions) -> Result<TuneO
         objective: o.objective,
         peak_limit: o.peak_limit,
         allow_saturation: o.allow_saturation,
+        only_law: o.only_law,
     };
     let sp = mk(u_max);
     let res = search(&sp, o);

@@ -36,6 +36,8 @@ pub struct Space<'a> {
     pub peak_limit: f64,
     /// Accept nominal runs whose command saturates.
     pub allow_saturation: bool,
+    /// Search this law only (default: every law of the plant's order).
+    pub only_law: Option<LawKind>,
 }
 
 fn lerp_log(lo: f64, hi: f64, u: f64) -> f64 {
@@ -93,7 +95,9 @@ impl Space<'_> {
     }
     /// The laws searched: `first_order_ppf`, or `ppf_barrier` and `ppf_as_written`.
     pub fn laws(&self) -> Vec<LawKind> {
-        if self.first_order() {
+        if let Some(l) = self.only_law {
+            vec![l]
+        } else if self.first_order() {
             vec![LawKind::FirstOrderPpf]
         } else {
             vec![LawKind::PpfBarrier, LawKind::PpfAsWritten]
@@ -297,6 +301,7 @@ mod tests {
             objective: Objective::Iae,
             peak_limit: 1.0,
             allow_saturation: false,
+            only_law: None,
         }
     }
 
