@@ -254,6 +254,25 @@ fn robot_dispatch(command: &Command) -> Option<Result<u8, Failure>> {
                 out.as_deref(),
             ))
         }
+        Command::Falsify {
+            scenario,
+            controller,
+            budget,
+            seed,
+            out,
+        } if crate::robot_cmd::is_robot(scenario) => {
+            let o = ppsmc_engine::robot::RobotFalsifyOptions {
+                controller: controller.clone(),
+                budget: *budget,
+                seed: *seed,
+                ..Default::default()
+            };
+            Some(crate::robot_analysis_cmd::falsify(
+                scenario,
+                &o,
+                out.as_deref(),
+            ))
+        }
         _ => None,
     }
 }

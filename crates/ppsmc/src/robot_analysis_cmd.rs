@@ -322,3 +322,92 @@ pub fn tune(
     }
     Ok(u8::from(!res.joints.iter().all(|j| j.met_limit)))
 }
+
+fn case_line(names: &[String], c: &robot::RobotCase) -> String {
+    let j: Vec<String> = names
+        .iter()
+        .zip(&c.j_peak)
+        .map(|(n, v)| format!("{n} {}", num(Some(*v))))
+        .collect();
+    format!(
+        "severity {} ({}), J_peak [{}], q(0) = [{}], q'(0) = [{}]{}",
+        num(Some(c.severity)),
+        c.family.name(),
+        j.join(", "),
+        c.q0.iter()
+            .map(|v| num(Some(*v)))
+            .collect::<Vec<_>>()
+            .join(", "),
+        c.qd0
+            .iter()
+            .map(|v| num(Some(*v)))
+            .collect::<Vec<_>>()
+            .join(", "),
+        match c.exit_t {
+            Some(t) => format!(", left the envelope at t = {}", num(Some(t))),
+            None if c.left_envelope => ", left the envelope (J_peak >= 1)".into(),
+            None => String::new(),
+        }
+    )
+}
+
+/// `ppsmc falsify ROBOT.toml`: the search, Monte Carlo at the same budget, and with
+/// `out` the folder `falsify.json`, `worst.toml` (reproduces the worst case with `ppsmc
+/// run`) and the run of worst.toml (`metrics.json`, `trace_KEY.csv`, `figure.png/.svg`).
+/// Exit code 1 when the worst case leaves an envelope, 0 otherwise, 2 for bad input.
+pub fn falsify(
+    scenario: &str,
+    o: &robot::RobotFalsifyOptions,
+    out: Option<&std::path::Path>,
+) -> Result<u8, Failure> {
+    let scn = load(scenario)?;
+    let start = std::time::Instant::now();
+    let rep = {
+        let _spinner = crate::progress::Spinner::new("falsifying: CMA-ES and Monte Carlo");
+        robot::falsify_robot(&scn, o)?
+    };
+    let secs = start.elapsed().as_secs_f64();
+    let names = &rep.joints;
+    println!(
+        "ppsmc falsify {} (controller `{}`): {} simulations of search + {} of Monte Carlo in {secs:.2} s",
+        rep.scenario, rep.controller, rep.evaluations, rep.monte_carlo.runs
+    );
+    for (n, (e, de)) in names.iter().zip(rep.e_box.iter().zip(&rep.de_box)) {
+        println!(
+            "  box {n}: e(0) in [{}, {}], e'(0) in [{}, {}]",
+            num(Some(e[0])),
+            num(Some(e[1])),
+            num(Some(de[0])),
+            num(Some(de[1]))
+        );
+    }
+    for c in &rep.families {
+        println!("  {}: {}", c.family.name(), case_line(names, c));
+    }
+    println!("  worst: {}", case_line(names, &rep.worst));
+    println!(
+        "  Monte Carlo: {} of {} runs left an envelope; worst {}",
+        rep.monte_carlo.exits,
+        rep.monte_carlo.runs,
+        case_line(names, &rep.monte_carlo.worst)
+    );
+    if let Some(out) = out {
+        let folder = ppsmc_engine::output::ResultFolder::create(
+            out,
+            "falsify",
+            &crate::interrupt::command_line(),
+        )?;
+        let dir = folder.path();
+        crate::output::write_json(&dir.join("falsify.json"), &rep)?;
+        let worst = robot::reproducing_robot_file(&scn.file, &rep);
+        let text = toml::to_string(&worst).context("writing worst.toml")?;
+        crate::output::write_atomic(&dir.join("worst.toml"), text.as_bytes())?;
+        let wscn = robot::RobotScenario::from_text(&text, "worst.toml")
+            .map_err(ppsmc_engine::Error::from)?;
+        crate::robot_cmd::run_scenario(&wscn, dir)?;
+        let src = ppsmc_engine::scenario::read_text(scenario)?;
+        folder.commit(Some(&ppsmc_engine::output::sha256_hex(src.as_bytes())))?;
+        println!("  wrote {}", out.display());
+    }
+    Ok(u8::from(rep.worst.left_envelope))
+}

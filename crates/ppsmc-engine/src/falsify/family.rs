@@ -38,7 +38,7 @@ impl Family {
         }
     }
     /// Parameters of the disturbance.
-    pub(super) fn dims(self) -> usize {
+    pub(crate) fn dims(self) -> usize {
         match self {
             Family::MultiSine => 3 * SINES,
             Family::BangBang => 2 * SEGMENTS,
@@ -46,7 +46,7 @@ impl Family {
         }
     }
     /// The signal of parameters `u` (folded into [0, 1]) bounded by d_max.
-    pub(super) fn spec(self, u: &[f64], d_max: f64, t_end: f64) -> SignalSpec {
+    pub(crate) fn spec(self, u: &[f64], d_max: f64, t_end: f64) -> SignalSpec {
         let at = |i: usize| fold(u.get(i).copied().unwrap_or(0.5));
         match self {
             Family::MultiSine => {

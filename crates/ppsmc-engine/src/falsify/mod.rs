@@ -287,7 +287,7 @@ impl Problem<'_> {
 }
 
 /// Folds a real number into [0, 1] (reflection), so CMA-ES may step outside the cube.
-fn fold(v: f64) -> f64 {
+pub(crate) fn fold(v: f64) -> f64 {
     if !v.is_finite() {
         return 0.5;
     }

@@ -9,6 +9,7 @@
 
 mod analysis;
 mod build;
+mod falsify;
 mod run;
 pub mod theory;
 mod tune;
@@ -19,6 +20,10 @@ pub use analysis::{
     check_robot, joint_scenario, robot_conditions,
 };
 pub use build::{JointSetup, RobotController, RobotScenario, RobotSetups};
+pub use falsify::{
+    RobotCase, RobotFalsifyOptions, RobotFalsifyReport, RobotMonteCarlo, falsify_robot,
+    reproducing_robot_file,
+};
 pub use run::{RobotMetricsFile, RobotOutput, RobotRun, RobotRunMetrics, run_robot};
 pub use tune::{JointTune, ROUNDS, RobotTune, RobotTuneError, tune_robot};
 
