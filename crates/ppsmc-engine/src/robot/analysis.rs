@@ -19,8 +19,10 @@
 //!   q' within q_d' +- E2, |v_j| <= sup |q_d''| + U_j) by interval arithmetic
 //!   ([`super::workspace`]). The box depends on D through the certificates: a
 //!   fixed-point iteration (start from the exact-model bound of the plant; certify
-//!   with D, bound delta over the certified box, grow D until the bound is <= D) that
-//!   either closes (self-consistent) or is reported as not closed, D unbounded.
+//!   with D, bound delta over the certified box, grow D x 1.1 until the bound sup is
+//!   <= D) that either closes or is reported as not closed, D unbounded. When it
+//!   closes, every trajectory stays in the box certified under D, on which
+//!   |delta| <= sup: the conditions are evaluated with D = sup.
 //!
 //! The torque limit: |tau_i| <= sum_j |M_hat_ij| V_j + |C_hat q'|_i + |G_hat|_i over the
 //! same box; when <= u_max,i the limit never acts and the certificates hold under it
@@ -435,7 +437,12 @@ fn arm_controller(
                 sup_delta: Some(delta.to_vec()),
             });
             if delta.iter().zip(&d).all(|(x, y)| x <= y) {
+                // Every trajectory stays in the box certified under D, where
+                // |delta| <= sup <= D: sup itself bounds delta (and certifies a
+                // smaller box inside this one).
                 facts.closed = true;
+                d = delta;
+                joints = joint_analyses(scn, s, &c.key, &d, mismatch)?;
                 break;
             }
             for k in 0..2 {
