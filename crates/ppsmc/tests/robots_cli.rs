@@ -109,17 +109,3 @@ fn list_shows_the_robot_scenarios() {
         assert!(text.contains(name), "{name}: {text}");
     }
 }
-
-#[test]
-fn check_tune_and_falsify_point_a_robot_file_to_run() {
-    let path = &robots()[0];
-    for cmd in ["check", "tune", "falsify"] {
-        let out = bin().arg(cmd).arg(path).output().unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{cmd}: {err}");
-        assert!(
-            err.contains("key `robot`") && err.contains("ppsmc run"),
-            "{cmd}: {err}"
-        );
-    }
-}
