@@ -22,7 +22,7 @@ pub enum Command {
     /// scenario, next to a simulation of it. Exit code 0 when every condition holds and
     /// no bound is broken, 1 when a condition fails or the simulation exceeds a bound
     /// whose premises all hold (a bound whose premises fail is n/a and never counts),
-    /// 2 for invalid input.
+    /// 2 for invalid input. A robot scenario gets the per-joint check (docs/robots.md).
     Check {
         /// Scenario: a built-in name (paper-first-order, paper-second-order,
         /// paper-second-order-certified) or the path of a scenario TOML file.
@@ -216,74 +216,26 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
     }
 }
 
-/// Robot scenarios (a top-level `[robot]` table) have their own `check`, `tune` and
-/// `falsify` (docs/robots.md, "Checking, tuning and falsifying a robot"): `Some(exit
-/// code)` when `command` is one of them on a robot scenario.
-fn robot_dispatch(command: &Command) -> Option<Result<u8, Failure>> {
-    match command {
-        Command::Check { scenario, json } if crate::robot_cmd::is_robot(scenario) => {
-            Some(crate::robot_analysis_cmd::check(scenario, *json))
-        }
-        Command::Tune {
-            scenario,
-            objective,
-            out,
-            budget,
-            robust_runs,
-            seed,
-            allow_saturation,
-            u_max,
-        } if crate::robot_cmd::is_robot(scenario) => {
-            if u_max.is_some() {
-                return Some(Err(scenario::ScenarioError {
-                    source_name: scenario.clone(),
-                    key: Some("u_max".into()),
-                    line: None,
-                    message: "--u-max is for scalar scenarios; a robot's torque limit is `u_max` of its controller in the file".into(),
-                }
-                .into()));
-            }
-            let mut o =
-                ppsmc_engine::tune::TuneOptions::with_budget((*budget).into(), (*objective).into());
-            o.robust_runs = *robust_runs;
-            o.seed = *seed;
-            o.allow_saturation = *allow_saturation;
-            Some(crate::robot_analysis_cmd::tune(
-                scenario,
-                &o,
-                out.as_deref(),
-            ))
-        }
-        Command::Falsify {
-            scenario,
-            controller,
-            budget,
-            seed,
-            out,
-        } if crate::robot_cmd::is_robot(scenario) => {
-            let o = ppsmc_engine::robot::RobotFalsifyOptions {
-                controller: controller.clone(),
-                budget: *budget,
-                seed: *seed,
-                ..Default::default()
-            };
-            Some(crate::robot_analysis_cmd::falsify(
-                scenario,
-                &o,
-                out.as_deref(),
-            ))
-        }
-        _ => None,
+/// `--u-max` on a robot scenario: refused (its limit is in the file).
+fn robot_u_max_refused(scenario: &str) -> Failure {
+    scenario::ScenarioError {
+        source_name: scenario.to_string(),
+        key: Some("u_max".into()),
+        line: None,
+        message: "--u-max is for scalar scenarios; a robot's torque limit is `u_max` of its controller in the file".into(),
     }
+    .into()
 }
 
 /// Runs a parsed command line; the error carries the exit code.
 pub fn run(cli: Cli) -> Result<u8, Failure> {
     warn_if_shadowed(&cli.command);
-    if let Some(code) = robot_dispatch(&cli.command) {
-        return code;
-    }
     match cli.command {
+        // Robot scenarios (a top-level `[robot]` table) have their own check, tune and
+        // falsify (docs/robots.md, "Checking, tuning and falsifying a robot").
+        Command::Check { scenario, json } if crate::robot_cmd::is_robot(&scenario) => {
+            crate::robot_analysis_cmd::check(&scenario, json)
+        }
         Command::Check { scenario, json } => crate::check_cmd::run(&scenario, json),
         Command::Tune {
             scenario,
@@ -301,7 +253,13 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             o.robust_runs = robust_runs;
             o.seed = seed;
             o.allow_saturation = allow_saturation;
-            crate::tune_cmd::run(&scenario, &o, out.as_deref())
+            if !crate::robot_cmd::is_robot(&scenario) {
+                crate::tune_cmd::run(&scenario, &o, out.as_deref())
+            } else if u_max.is_some() {
+                Err(robot_u_max_refused(&scenario))
+            } else {
+                crate::robot_analysis_cmd::tune(&scenario, &o, out.as_deref())
+            }
         }
         Command::Falsify {
             scenario,
@@ -310,6 +268,15 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             seed,
             out,
         } => {
+            if crate::robot_cmd::is_robot(&scenario) {
+                let o = ppsmc_engine::robot::RobotFalsifyOptions {
+                    controller,
+                    budget,
+                    seed,
+                    ..Default::default()
+                };
+                return crate::robot_analysis_cmd::falsify(&scenario, &o, out.as_deref());
+            }
             let opts = ppsmc_engine::falsify::FalsifyOptions {
                 controller,
                 budget,

@@ -166,5 +166,10 @@ fn bad_robot_input_exits_2_naming_the_key() {
         .arg(robot("two-link-regulation"))
         .output()
         .unwrap();
-    assert_ne!(o.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--budget") && err.contains("at least 20"),
+        "{err}"
+    );
 }

@@ -325,10 +325,12 @@ fn falsify_setup<B: RigidBody<f64, N> + Sync, const N: usize>(
             .ok_or_else(|| crate::Error::Failed(format!("no controller `{k}` in the scenario")))?,
     };
     if o.budget < 20 {
-        return Err(crate::Error::Failed(format!(
-            "budget must be at least 20 simulations (got {})",
-            o.budget
-        )));
+        return Err(crate::Error::Input(crate::scenario::ScenarioError {
+            source_name: scn.name.clone(),
+            key: Some("--budget".into()),
+            line: None,
+            message: format!("must be at least 20 simulations, got {}", o.budget),
+        }));
     }
     let e_box = boxes(
         s,
