@@ -139,6 +139,14 @@ fn falsify_writes_a_worst_case_that_run_reproduces() {
     assert_eq!(joints["q2"]["J_peak"], j[1]);
 }
 
+/// Runs `ppsmc ARGS FILE`, asserts exit code 2 and returns stderr.
+fn exits_2(args: &[&str], file: &std::path::Path) -> String {
+    let o = bin().args(args).arg(file).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    err
+}
+
 #[test]
 fn bad_robot_input_exits_2_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();
@@ -148,26 +156,13 @@ fn bad_robot_input_exits_2_naming_the_key() {
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, text).unwrap();
     for cmd in ["check", "tune", "falsify"] {
-        let o = bin().arg(cmd).arg(&bad).output().unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
+        let err = exits_2(&[cmd], &bad);
         assert!(err.contains("controllers.barrier"), "{cmd}: {err}");
     }
-    let o = bin()
-        .args(["tune", "--u-max", "5"])
-        .arg(robot("two-link-regulation"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let good = robot("two-link-regulation");
+    let err = exits_2(&["tune", "--u-max", "5"], &good);
     assert!(err.contains("--u-max"), "{err}");
-    let o = bin()
-        .args(["falsify", "--budget", "5"])
-        .arg(robot("two-link-regulation"))
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = exits_2(&["falsify", "--budget", "5"], &good);
     assert!(
         err.contains("--budget") && err.contains("at least 20"),
         "{err}"
