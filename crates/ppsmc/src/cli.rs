@@ -22,7 +22,7 @@ pub enum Command {
     /// scenario, next to a simulation of it. Exit code 0 when every condition holds and
     /// no bound is broken, 1 when a condition fails or the simulation exceeds a bound
     /// whose premises all hold (a bound whose premises fail is n/a and never counts),
-    /// 2 for invalid input.
+    /// 2 for invalid input. A robot scenario gets the per-joint check (docs/robots.md).
     Check {
         /// Scenario: a built-in name (paper-first-order, paper-second-order,
         /// paper-second-order-certified) or the path of a scenario TOML file.
@@ -216,34 +216,26 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
     }
 }
 
-/// Robot scenarios run with `ppsmc run` only: `check`, `tune` and `falsify` say so
-/// (exit 2) instead of failing on the unknown `[robot]` table.
-fn refuse_robot(command: &Command) -> Result<(), Failure> {
-    let (name, scenario) = match command {
-        Command::Check { scenario, .. } => ("check", scenario),
-        Command::Tune { scenario, .. } => ("tune", scenario),
-        Command::Falsify { scenario, .. } => ("falsify", scenario),
-        _ => return Ok(()),
-    };
-    if !crate::robot_cmd::is_robot(scenario) {
-        return Ok(());
-    }
-    Err(scenario::ScenarioError {
-        source_name: scenario.clone(),
-        key: Some("robot".into()),
+/// `--u-max` on a robot scenario: refused (its limit is in the file).
+fn robot_u_max_refused(scenario: &str) -> Failure {
+    scenario::ScenarioError {
+        source_name: scenario.to_string(),
+        key: Some("u_max".into()),
         line: None,
-        message: format!(
-            "a robot scenario runs with `ppsmc run {scenario}`; `ppsmc {name}` covers scalar plants only so far (the per-joint analysis is in docs/robots.md)"
-        ),
+        message: "--u-max is for scalar scenarios; a robot's torque limit is `u_max` of its controller in the file".into(),
     }
-    .into())
+    .into()
 }
 
 /// Runs a parsed command line; the error carries the exit code.
 pub fn run(cli: Cli) -> Result<u8, Failure> {
     warn_if_shadowed(&cli.command);
-    refuse_robot(&cli.command)?;
     match cli.command {
+        // Robot scenarios (a top-level `[robot]` table) have their own check, tune and
+        // falsify (docs/robots.md, "Checking, tuning and falsifying a robot").
+        Command::Check { scenario, json } if crate::robot_cmd::is_robot(&scenario) => {
+            crate::robot_analysis_cmd::check(&scenario, json)
+        }
         Command::Check { scenario, json } => crate::check_cmd::run(&scenario, json),
         Command::Tune {
             scenario,
@@ -261,7 +253,13 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             o.robust_runs = robust_runs;
             o.seed = seed;
             o.allow_saturation = allow_saturation;
-            crate::tune_cmd::run(&scenario, &o, out.as_deref())
+            if !crate::robot_cmd::is_robot(&scenario) {
+                crate::tune_cmd::run(&scenario, &o, out.as_deref())
+            } else if u_max.is_some() {
+                Err(robot_u_max_refused(&scenario))
+            } else {
+                crate::robot_analysis_cmd::tune(&scenario, &o, out.as_deref())
+            }
         }
         Command::Falsify {
             scenario,
@@ -270,6 +268,15 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             seed,
             out,
         } => {
+            if crate::robot_cmd::is_robot(&scenario) {
+                let o = ppsmc_engine::robot::RobotFalsifyOptions {
+                    controller,
+                    budget,
+                    seed,
+                    ..Default::default()
+                };
+                return crate::robot_analysis_cmd::falsify(&scenario, &o, out.as_deref());
+            }
             let opts = ppsmc_engine::falsify::FalsifyOptions {
                 controller,
                 budget,

@@ -7,12 +7,25 @@
 //! Every per-joint key takes one value for every joint or an array with one value per
 //! joint: `c = 2.0` or `c = [2.0, 3.0]`; `[ppf]` or `[[ppf]]`.
 
+mod analysis;
 mod build;
+mod falsify;
 mod run;
 pub mod theory;
+mod tune;
+pub mod workspace;
 
+pub use analysis::{
+    ControllerCheck, DeltaFacts, FixedPointStep, JointAnalysis, JointCert, Measured, RobotCheck,
+    check_robot, joint_scenario, robot_conditions,
+};
 pub use build::{JointSetup, RobotController, RobotScenario, RobotSetups};
+pub use falsify::{
+    RobotCase, RobotFalsifyOptions, RobotFalsifyReport, RobotMonteCarlo, falsify_robot,
+    reproducing_robot_file,
+};
 pub use run::{RobotMetricsFile, RobotOutput, RobotRun, RobotRunMetrics, run_robot};
+pub use tune::{JointTune, ROUNDS, RobotTune, RobotTuneError, tune_robot};
 
 use crate::scenario::{ReferenceSpec, ScenarioError, SignalSpec, locate_error};
 use indexmap::IndexMap;
