@@ -1,5 +1,6 @@
 //! Validation: a [`RobotFile`] into a [`RobotScenario`] holding only built values.
 
+use super::expr::{ExprBody, ExprRobotSpec, MAX_JOINTS};
 use super::{InitialSpec, PerJoint, RobotControllerSpec, RobotFile, RobotSpec};
 use crate::scenario::deploy::{BuiltReference, reference};
 use crate::scenario::{ScenarioError, cfg_err, line_of, signal};
@@ -56,6 +57,12 @@ pub enum RobotSetups {
     Arm(JointSetup<TwoLinkArm, 2>),
     /// The quadrotor attitude.
     Quad(JointSetup<QuadrotorAttitude, 3>),
+    /// An expression robot with one joint.
+    Expr1(JointSetup<ExprBody<1>, 1>),
+    /// An expression robot with two joints.
+    Expr2(JointSetup<ExprBody<2>, 2>),
+    /// An expression robot with three joints.
+    Expr3(JointSetup<ExprBody<3>, 3>),
 }
 
 /// A validated robot scenario.
@@ -115,7 +122,7 @@ impl RobotScenario {
                 ),
             ));
         }
-        let model_spec = file.model.unwrap_or(file.robot);
+        let model_spec = file.model.clone().unwrap_or_else(|| file.robot.clone());
         if model_spec.kind() != file.robot.kind() {
             return Err((
                 "model.kind".into(),
@@ -126,8 +133,9 @@ impl RobotScenario {
                 ),
             ));
         }
-        let setups = match (file.robot, model_spec) {
+        let setups = match (&file.robot, &model_spec) {
             (RobotSpec::TwoLinkArm(p), RobotSpec::TwoLinkArm(m)) => {
+                let (p, m) = (*p, *m);
                 let mut s = joint_setup(
                     &file,
                     TwoLinkArm::new(p).map_err(param("robot"))?,
@@ -143,11 +151,12 @@ impl RobotScenario {
             (RobotSpec::QuadrotorAttitude(p), RobotSpec::QuadrotorAttitude(m)) => {
                 RobotSetups::Quad(joint_setup(
                     &file,
-                    QuadrotorAttitude::new(p).map_err(param("robot"))?,
-                    QuadrotorAttitude::new(m).map_err(param("model"))?,
+                    QuadrotorAttitude::new(*p).map_err(param("robot"))?,
+                    QuadrotorAttitude::new(*m).map_err(param("model"))?,
                     sim.t_end,
                 )?)
             }
+            (RobotSpec::Expression(p), RobotSpec::Expression(m)) => expr_setups(&file, p, m, &sim)?,
             _ => {
                 return Err((
                     "model.kind".into(),
@@ -170,6 +179,57 @@ impl RobotScenario {
             file,
         })
     }
+}
+
+/// The setup of an expression robot: `joints` dispatched to the const generic N.
+fn expr_setups(
+    file: &RobotFile,
+    p: &ExprRobotSpec,
+    m: &ExprRobotSpec,
+    sim: &SimConfig,
+) -> Result<RobotSetups, KeyErr> {
+    if m.joints != p.joints {
+        return Err((
+            "model.joints".into(),
+            format!(
+                "the model must have the plant's {} joints, got {}",
+                p.joints, m.joints
+            ),
+        ));
+    }
+    Ok(match p.joints {
+        1 => RobotSetups::Expr1(expr_setup(file, p, m, sim)?),
+        2 => RobotSetups::Expr2(expr_setup(file, p, m, sim)?),
+        3 => RobotSetups::Expr3(expr_setup(file, p, m, sim)?),
+        n => {
+            return Err((
+                "robot.joints".into(),
+                format!("joints must be 1 to {MAX_JOINTS}, got {n}"),
+            ));
+        }
+    })
+}
+
+fn expr_setup<const N: usize>(
+    file: &RobotFile,
+    p: &ExprRobotSpec,
+    m: &ExprRobotSpec,
+    sim: &SimConfig,
+) -> Result<JointSetup<ExprBody<N>, N>, KeyErr> {
+    let plant = ExprBody::<N>::new(p, "robot")?;
+    let model = if file.model.is_some() {
+        ExprBody::<N>::new(m, "model")?
+    } else {
+        plant.clone()
+    };
+    let s = joint_setup(file, plant, model, sim.t_end)?;
+    for (k, (q, qd)) in s.initial.iter().enumerate() {
+        s.plant.check_at(q, qd, k, "robot")?;
+        if file.model.is_some() {
+            s.model.check_at(q, qd, k, "model")?;
+        }
+    }
+    Ok(s)
 }
 
 /// A model parameter's error, keyed in `table` (`robot` or `model`).

@@ -8,6 +8,7 @@
 //! joint: `c = 2.0` or `c = [2.0, 3.0]`; `[ppf]` or `[[ppf]]`.
 
 mod build;
+pub mod expr;
 mod run;
 pub mod theory;
 
@@ -53,13 +54,15 @@ pub struct RobotFile {
 }
 
 /// The plant or the nominal model.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum RobotSpec {
     /// The two-link planar arm (Spong, Hutchinson & Vidyasagar 2006), 2 joints.
     TwoLinkArm(TwoLinkArmParams),
     /// A quadrotor's attitude in ZYX Euler angles (roll, pitch, yaw), 3 joints.
     QuadrotorAttitude(QuadrotorParams),
+    /// M, C and G as expression matrices (`joints` = 1 to 3), [`expr`].
+    Expression(expr::ExprRobotSpec),
 }
 
 impl RobotSpec {
@@ -68,6 +71,7 @@ impl RobotSpec {
         match self {
             RobotSpec::TwoLinkArm(_) => "two_link_arm",
             RobotSpec::QuadrotorAttitude(_) => "quadrotor_attitude",
+            RobotSpec::Expression(_) => "expression",
         }
     }
     /// The joints' names.
@@ -75,6 +79,10 @@ impl RobotSpec {
         match self {
             RobotSpec::TwoLinkArm(_) => &["q1", "q2"],
             RobotSpec::QuadrotorAttitude(_) => &["roll", "pitch", "yaw"],
+            RobotSpec::Expression(e) => {
+                const Q: [&str; expr::MAX_JOINTS] = ["q1", "q2", "q3"];
+                Q.get(..e.joints).unwrap_or(&Q)
+            }
         }
     }
 }

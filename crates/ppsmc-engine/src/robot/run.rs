@@ -249,6 +249,9 @@ pub fn run_robot(scn: &RobotScenario) -> RobotOutput {
     let runs = match &scn.setups {
         RobotSetups::Arm(s) => run_setup(s, &scn.sim),
         RobotSetups::Quad(s) => run_setup(s, &scn.sim),
+        RobotSetups::Expr1(s) => run_setup(s, &scn.sim),
+        RobotSetups::Expr2(s) => run_setup(s, &scn.sim),
+        RobotSetups::Expr3(s) => run_setup(s, &scn.sim),
     };
     let specs: Vec<_> = scn.file.controllers.iter().collect();
     let mut entries = IndexMap::new();

@@ -21,7 +21,7 @@ literal_matcher_from_pattern!(
 );
 
 /// An expression as parsed here: float operators and [`NumberWithExponent`] literals.
-type Ex = FlatEx<f64, FloatOpsFactory<f64>, NumberWithExponent>;
+pub(crate) type Ex = FlatEx<f64, FloatOpsFactory<f64>, NumberWithExponent>;
 
 fn parse(text: &str) -> exmex::ExResult<Ex> {
     Ex::parse(text)
@@ -79,6 +79,56 @@ fn unknown_function(text: &str) -> Option<String> {
     None
 }
 
+/// Checks that `name` can name a parameter of `[TABLE.params]`: an identifier, not one
+/// of `reserved` (the state variables) and not an expression function.
+pub(crate) fn check_param_name(
+    table: &str,
+    name: &str,
+    reserved: &[&str],
+) -> Result<(), (String, String)> {
+    let identifier = name
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    // A function name (sin, exp, ...) does not parse as a lone variable.
+    let variable = parse(name).is_ok_and(|e| e.var_names().len() == 1 && e.var_names()[0] == *name);
+    if reserved.contains(&name) || !identifier || !variable {
+        return Err((
+            format!("{table}.params.{name}"),
+            format!(
+                "`{name}` cannot name a parameter: names are identifiers (letters, digits, _; not starting with a digit) other than {} and the expression functions (sin, exp, ...)",
+                reserved.join(", ")
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Parses the expression `text` of key `key`: at most [`MAX_EXPR_CHARS`] characters;
+/// an unknown function is named with the list of known ones.
+pub(crate) fn parse_checked(text: &str, key: &str) -> Result<Ex, (String, String)> {
+    if text.chars().count() > MAX_EXPR_CHARS {
+        return Err((
+            key.to_string(),
+            format!(
+                "the expression has {} characters; at most {MAX_EXPR_CHARS} are accepted",
+                text.chars().count()
+            ),
+        ));
+    }
+    parse(text).map_err(|e| {
+        let message = match unknown_function(text) {
+            Some(name) => format!(
+                "unknown function `{name}` in `{text}` (functions: {})",
+                FUNCTIONS.join(", ")
+            ),
+            None => format!("cannot parse expression `{text}`: {e}"),
+        };
+        (key.to_string(), message)
+    })
+}
+
 impl Compiled {
     fn new(
         text: &str,
@@ -88,43 +138,9 @@ impl Compiled {
     ) -> Result<Self, (String, String)> {
         let table = key.rsplit_once('.').map_or("plant", |(head, _)| head);
         for name in params.keys() {
-            let reserved = ["x", "e1", "e2", "t"].contains(&name.as_str());
-            let identifier = name
-                .chars()
-                .next()
-                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-                && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-            // A function name (sin, exp, ...) does not parse as a lone variable.
-            let variable =
-                parse(name).is_ok_and(|e| e.var_names().len() == 1 && e.var_names()[0] == *name);
-            if reserved || !identifier || !variable {
-                return Err((
-                    format!("{table}.params.{name}"),
-                    format!(
-                        "`{name}` cannot name a parameter: names are identifiers (letters, digits, _; not starting with a digit) other than x, e1, e2, t and the expression functions (sin, exp, ...)"
-                    ),
-                ));
-            }
+            check_param_name(table, name, &["x", "e1", "e2", "t"])?;
         }
-        if text.chars().count() > MAX_EXPR_CHARS {
-            return Err((
-                key.to_string(),
-                format!(
-                    "the expression has {} characters; at most {MAX_EXPR_CHARS} are accepted",
-                    text.chars().count()
-                ),
-            ));
-        }
-        let expr = parse(text).map_err(|e| {
-            let message = match unknown_function(text) {
-                Some(name) => format!(
-                    "unknown function `{name}` in `{text}` (functions: {})",
-                    FUNCTIONS.join(", ")
-                ),
-                None => format!("cannot parse expression `{text}`: {e}"),
-            };
-            (key.to_string(), message)
-        })?;
+        let expr = parse_checked(text, key)?;
         let state_names: &[&str] = match (table, order) {
             ("reference", _) => &[],
             (_, Order::First) => &["x"],
