@@ -318,6 +318,10 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
                 resume,
                 file: Some(file.clone()),
             };
+            if crate::robot_cmd::is_robot_sweep(&file) {
+                crate::robot_cmd::sweep(&file, &opts)?;
+                return Ok(0);
+            }
             let sweep = ppsmc_engine::sweep::Sweep::load(&file)?;
             let workers = opts.threads.unwrap_or_else(rayon::current_num_threads);
             let est = sweep.estimate(shard.unwrap_or(ppsmc_engine::sweep::Shard::ALL), workers);

@@ -14,6 +14,9 @@
 //! - `trace_KEY.csv`: `t`, then per joint NAME `q_NAME, q_ref_NAME, e_NAME, de_NAME,
 //!   rho_NAME, s_NAME, tau_NAME, tau_unsat_NAME, d_NAME`.
 //! - `figure.png` / `figure.svg`: per joint, the error in its envelope and the torque.
+//!
+//! `ppsmc sweep SWEEP.toml` whose `base` is a robot scenario is [`sweep`]: the runs are
+//! [`ppsmc_engine::robot::sweep`]'s; this prints the summary.
 
 use crate::format::fmt3;
 use crate::output::{create_out_dir, write_atomic, write_json};
@@ -165,5 +168,97 @@ fn print_effective(file: &RobotMetricsFile) {
     }
     println!(
         "  (max|delta|: measured on the grid, verified by simulation only; sup|M^-1 d|: exact bound for the exact-model arm, valid without torque saturation)"
+    );
+}
+
+/// Whether `file` is a sweep file whose base is a robot scenario.
+pub fn is_robot_sweep(file: &Path) -> bool {
+    ppsmc_engine::robot::is_robot_sweep(file)
+}
+
+/// `ppsmc sweep` of a robot sweep file into `--out` (default `results/<name>`).
+pub fn sweep(
+    file: &Path,
+    opts: &crate::sweep_cmd::SweepOptions,
+) -> Result<ppsmc_engine::robot::RobotSummary> {
+    let refuse = |flag: &str| -> anyhow::Error {
+        ppsmc_engine::Error::from(ppsmc_engine::scenario::ScenarioError {
+            source_name: flag.into(),
+            key: None,
+            line: None,
+            message: format!(
+                "{flag} is not available for robot sweeps (they run in one piece; docs/robots.md, Sweeps)"
+            ),
+        })
+        .into()
+    };
+    if opts.shard.is_some() {
+        return Err(refuse("--shard"));
+    }
+    if opts.resume {
+        return Err(refuse("--resume"));
+    }
+    let sw = ppsmc_engine::robot::RobotSweep::load(file).map_err(ppsmc_engine::Error::from)?;
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("results").join(file_safe(&sw.manifest.name)));
+    let holder = crate::interrupt::command_line();
+    let r = ppsmc_engine::robot::run_robot_sweep(&sw, &out, opts.threads, &holder)?;
+    print_sweep(&sw.manifest.name, &sw.manifest.joints, &r.summary);
+    println!(
+        "\nWrote {} (runs.csv, summary.json, sweep.json)",
+        r.out.display()
+    );
+    Ok(r.summary)
+}
+
+fn print_sweep(name: &str, joints: &[String], s: &ppsmc_engine::robot::RobotSummary) {
+    println!(
+        "\nRobot sweep `{name}`: {} runs, {} completed, {} with every joint inside its envelope, {} infeasible initial states",
+        s.runs, s.completed, s.all_inside, s.infeasible
+    );
+    let stops: Vec<String> = s.stops.iter().map(|(k, v)| format!("{k}: {v}")).collect();
+    println!("  stops: {}", stops.join(", "));
+    println!(
+        "  {:<8} {:>10} {:>10} {:>10} {:>12} {:>12}",
+        "joint", "J_peak med", "J_peak max", "J_viol max", "peak|tau| med", "peak|tau| max"
+    );
+    let names = (1..=joints.len())
+        .map(|k| format!("j{k}"))
+        .chain(["worst".to_string()]);
+    for (label, col) in joints
+        .iter()
+        .cloned()
+        .chain(["worst".to_string()])
+        .zip(names)
+    {
+        let g = |m: &str, f: fn(&ppsmc_engine::sweep::Agg) -> Option<f64>| {
+            s.metrics
+                .get(&format!("{col}_{m}"))
+                .and_then(f)
+                .map_or_else(|| "-".into(), fmt3)
+        };
+        println!(
+            "  {:<8} {:>10} {:>10} {:>10} {:>12} {:>12}",
+            label,
+            g("J_peak", |a| a.median),
+            g("J_peak", |a| a.max),
+            g("J_viol", |a| a.max),
+            g("peak_tau", |a| a.median),
+            g("peak_tau", |a| a.max)
+        );
+    }
+    if let Some(w) = &s.worst {
+        println!(
+            "  worst run: {} (joint {}, J_peak = {}; {})",
+            w.index,
+            w.worst_joint,
+            fmt3(w.worst_j_peak),
+            w.stop
+        );
+    }
+    println!(
+        "  (metrics over the completed runs; the worst joint of a run has the largest J_peak)"
     );
 }

@@ -9,7 +9,7 @@ use ppsmc_core::prelude::*;
 use ppsmc_sim::prelude::*;
 use ppsmc_sim::robot::{JointVec, ParamError, QuadrotorAttitude, RigidBody, TwoLinkArm};
 
-type KeyErr = (String, String);
+pub(crate) type KeyErr = (String, String);
 
 /// One validated controller of a robot scenario.
 #[derive(Debug, Clone)]
@@ -97,7 +97,7 @@ impl RobotScenario {
         })
     }
 
-    fn validate(file: RobotFile) -> Result<Self, KeyErr> {
+    pub(crate) fn validate(file: RobotFile) -> Result<Self, KeyErr> {
         let sim = SimConfig {
             t_end: file.sim.t_end,
             dt: file.sim.dt,

@@ -10,10 +10,14 @@
 mod build;
 pub mod expr;
 mod run;
+pub mod sweep;
+mod sweep_out;
 pub mod theory;
 
 pub use build::{JointSetup, RobotController, RobotScenario, RobotSetups};
 pub use run::{RobotMetricsFile, RobotOutput, RobotRun, RobotRunMetrics, run_robot};
+pub use sweep::{RobotSweep, is_robot_sweep};
+pub use sweep_out::{RobotSummary, RobotSweepReport, run_robot_sweep, runs_csv};
 
 use crate::scenario::{ReferenceSpec, ScenarioError, SignalSpec, locate_error};
 use indexmap::IndexMap;

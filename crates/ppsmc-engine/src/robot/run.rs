@@ -33,18 +33,7 @@ pub struct RobotRun {
 impl RobotRun {
     /// The joint with the largest J_peak (the first of equals).
     pub fn worst_joint(&self) -> usize {
-        let mut best = 0;
-        for (i, m) in self.joints.iter().enumerate() {
-            if m.j_peak
-                > self
-                    .joints
-                    .get(best)
-                    .map_or(f64::NEG_INFINITY, |b| b.j_peak)
-            {
-                best = i;
-            }
-        }
-        best
+        worst_of(&self.joints)
     }
 
     /// The trace as CSV: `t`, then per joint NAME: `q_NAME` (position), `qd_ref_NAME`
@@ -83,6 +72,17 @@ impl RobotRun {
         }
         out
     }
+}
+
+/// The joint with the largest J_peak among `joints` (the first of equals; 0 when empty).
+pub fn worst_of(joints: &[Metrics]) -> usize {
+    let mut best = 0;
+    for (i, m) in joints.iter().enumerate() {
+        if joints.get(best).is_some_and(|b| m.j_peak > b.j_peak) {
+            best = i;
+        }
+    }
+    best
 }
 
 /// The effective disturbance delta_i = e_i'' - u_i a joint's law saw along a run

@@ -6,13 +6,13 @@ use crate::scenario::{self, Scenario, ScenarioError, ScenarioFile};
 use serde::Deserialize as _;
 
 /// Where errors point: the sweep file's text and name.
-pub(super) struct Ctx<'a> {
-    pub(super) text: &'a str,
-    pub(super) source: &'a str,
+pub(crate) struct Ctx<'a> {
+    pub(crate) text: &'a str,
+    pub(crate) source: &'a str,
 }
 
 impl Ctx<'_> {
-    pub(super) fn err(&self, parts: &[&str], message: impl Into<String>) -> ScenarioError {
+    pub(crate) fn err(&self, parts: &[&str], message: impl Into<String>) -> ScenarioError {
         ScenarioError {
             source_name: self.source.into(),
             key: Some(
@@ -34,7 +34,7 @@ impl Ctx<'_> {
     }
 }
 
-pub(super) fn axis_values(
+pub(crate) fn axis_values(
     ctx: &Ctx<'_>,
     key: &str,
     v: &toml::Value,
@@ -153,7 +153,7 @@ pub(super) fn snap_power_of_ten(v: f64) -> f64 {
 
 /// Writes `v` at `path` (parts split at `.`, numbers index arrays) in a parsed scenario;
 /// `Ok(true)` when the last key was not in the base and was added.
-pub(super) fn set_path(root: &mut toml::Table, key: &str, v: f64) -> Result<bool, String> {
+pub(crate) fn set_path(root: &mut toml::Table, key: &str, v: f64) -> Result<bool, String> {
     let parts: Vec<&str> = key.split('.').collect();
     let Some((last, init)) = parts.split_last() else {
         return Err("empty key path".into());
@@ -239,7 +239,7 @@ pub(super) fn describe_point(axes: &[Axis], idx: &[usize]) -> String {
 }
 
 /// Per-axis indices of grid point `g` (last axis fastest).
-pub(super) fn grid_indices(axes: &[Axis], mut g: u64) -> Vec<usize> {
+pub(crate) fn grid_indices(axes: &[Axis], mut g: u64) -> Vec<usize> {
     let mut idx = vec![0usize; axes.len()];
     for (a, slot) in axes.iter().zip(idx.iter_mut()).rev() {
         let n = a.values.len() as u64;

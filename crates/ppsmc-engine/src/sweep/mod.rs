@@ -140,12 +140,12 @@
 
 mod chunks;
 mod file;
-mod grid;
+pub(crate) mod grid;
 mod load;
 mod merge;
 mod record;
 mod run;
-mod runs_csv;
+pub(crate) mod runs_csv;
 mod summary;
 mod verify;
 

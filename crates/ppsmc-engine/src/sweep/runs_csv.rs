@@ -12,7 +12,7 @@ use crate::montecarlo::DisturbanceDraw;
 use std::path::{Path, PathBuf};
 
 /// A number for CSV: shortest round-trip form, empty when not finite.
-pub(super) fn num(v: f64) -> String {
+pub(crate) fn num(v: f64) -> String {
     if v.is_finite() {
         format!("{v:?}")
     } else {
@@ -26,7 +26,7 @@ fn opt(v: Option<f64>) -> String {
 
 /// A metric for CSV: shortest round-trip form, `inf`, `-inf` or `nan` when not finite
 /// (an empty cell is an absent value, never a non-finite one).
-pub(super) fn token(v: f64) -> String {
+pub(crate) fn token(v: f64) -> String {
     if v.is_nan() {
         "nan".into()
     } else if v.is_infinite() {
