@@ -16,6 +16,7 @@ pub fn listing(root: &Path) -> String {
         ("Deployed loops", "scenarios/deploy", "ppsmc run"),
         ("Robots (multi-DOF)", "scenarios/robots", "ppsmc run"),
         ("Sweeps", "scenarios/sweeps", "ppsmc sweep"),
+        ("Robot sweeps", "scenarios/robots/sweeps", "ppsmc sweep"),
     ] {
         let files = toml_files(&root.join(dir));
         if files.is_empty() {
