@@ -225,6 +225,7 @@ impl RobotSweep {
                 let v = a.values.get(i).copied().unwrap_or(f64::NAN);
                 set_path(&mut t, &a.key, v).map_err(|m| ctx.err(&["grid", &a.key], m))?;
             }
+            pin_model(&mut t, mc.as_ref());
             check_point(&ctx, &t, mc.as_ref(), n, g)?;
             points.push(t);
         }
@@ -256,8 +257,8 @@ impl RobotSweep {
     }
 }
 
-/// Keeps only the sweep's controller and the base's first initial condition; pins the
-/// controller's model to the written plant when plant parameters are drawn.
+/// Keeps only the sweep's controller and the base's first initial condition (with
+/// q'(0) written out, so that it can be drawn).
 fn reduce(
     ctx: &Ctx<'_>,
     tree: &mut toml::Table,
@@ -291,17 +292,20 @@ fn reduce(
             ic.insert("qd".into(), toml::Value::Array(zeros));
         }
     }
-    let draws_plant = file
-        .monte_carlo
-        .as_ref()
-        .is_some_and(|m| !m.robot.is_empty());
-    if draws_plant
-        && !tree.contains_key("model")
-        && let Some(r) = tree.get("robot").cloned()
-    {
-        tree.insert("model".into(), r);
-    }
     Ok(())
+}
+
+/// Pins the controller's model to the written plant of grid point tree `t` (after the
+/// grid values: a grid axis on `robot.NAME` changes both) when plant parameters are
+/// drawn and the base has no `[model]`.
+fn pin_model(t: &mut toml::Table, mc: Option<&RobotMc>) {
+    let draws_plant = mc.is_some_and(|m| !m.robot.is_empty());
+    if draws_plant
+        && !t.contains_key("model")
+        && let Some(r) = t.get("robot").cloned()
+    {
+        t.insert("model".into(), r);
+    }
 }
 
 /// Checks `[monte_carlo]` and returns the runs per grid point.
@@ -601,5 +605,53 @@ impl RobotSweep {
                 pool.install(go)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sweep(body: &str) -> Result<RobotSweep, ScenarioError> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/robots");
+        let text = format!("base = \"two-link-regulation.toml\"\ncontroller = \"barrier\"\n{body}");
+        RobotSweep::from_text(&text, "s.toml", Some(&dir), "s")
+    }
+
+    fn refused(body: &str) -> ScenarioError {
+        match sweep(body) {
+            Ok(_) => panic!("accepted: {body}"),
+            Err(e) => e,
+        }
+    }
+
+    /// With plant draws and no [model], the model is the grid point's written plant:
+    /// a grid axis on robot.m2 moves both, the drawn payload only the plant.
+    #[test]
+    fn the_model_is_pinned_after_the_grid_and_before_the_draws() {
+        let s = sweep(
+            "[grid]\n\"robot.m2\" = [1.0, 1.5]\n[monte_carlo]\nruns = 2\nrobot = { payload = [0.1, 0.2] }\n",
+        )
+        .unwrap();
+        assert_eq!(s.manifest.runs_total, 4);
+        let m2 = |t: &toml::Table, table: &str| t[table]["m2"].as_float();
+        assert_eq!(m2(&s.points[1], "model"), Some(1.5));
+        assert_eq!(m2(&s.points[1], "robot"), Some(1.5));
+        assert!(s.points[1]["model"].get("payload").is_none());
+        let r = s.run_one(3).unwrap();
+        assert_eq!((r.grid_point, r.mc_run), (1, 1));
+        assert!((0.1..=0.2).contains(&r.params[0]), "{:?}", r.params);
+        // Without plant draws the base's plant is the model (nothing pinned).
+        let s = sweep("[grid]\n\"robot.m2\" = [1.0, 1.5]\n").unwrap();
+        assert!(s.points[1].get("model").is_none());
+    }
+
+    #[test]
+    fn a_draw_of_the_wrong_length_or_range_is_named() {
+        let e = refused("[monte_carlo]\nruns = 2\ninitial = { qd = [0.0, 0.1, 0.2] }\n");
+        assert_eq!(e.key.as_deref(), Some("monte_carlo.initial.qd"));
+        assert!(e.message.contains("one draw per joint (2), got 3"), "{e}");
+        let e = refused("[monte_carlo]\nruns = 2\nrobot = { payload = [0.3, 0.1] }\n");
+        assert!(e.message.contains("lo <= hi"), "{e}");
     }
 }
