@@ -508,6 +508,24 @@ fn unbounded_controller<B, const N: usize>(
     })
 }
 
+/// The controllers of a robot with no delta bound (every condition fails), and
+/// whether the model is exact.
+fn unbounded<B, const N: usize>(
+    scn: &RobotScenario,
+    s: &JointSetup<B, N>,
+) -> Result<(Vec<ControllerCheck>, bool), crate::Error>
+where
+    B: ppsmc_core::multi::RigidBody<f64, N>,
+{
+    let controllers = s
+        .controllers
+        .iter()
+        .map(|c| unbounded_controller(scn, s, c))
+        .collect::<Result<Vec<_>, _>>()?;
+    let exact = scn.file.model.is_none() || scn.file.model.as_ref() == Some(&scn.file.robot);
+    Ok((controllers, exact))
+}
+
 /// The conditions of every controller of `scn`, without simulating.
 pub fn robot_conditions(scn: &RobotScenario) -> Result<RobotCheck, crate::Error> {
     let (controllers, exact) = match &scn.setups {
@@ -518,13 +536,10 @@ pub fn robot_conditions(scn: &RobotScenario) -> Result<RobotCheck, crate::Error>
                 .collect::<Result<Vec<_>, _>>()?,
             s.effective_bound.is_some(),
         ),
-        RobotSetups::Quad(s) => (
-            s.controllers
-                .iter()
-                .map(|c| unbounded_controller(scn, s, c))
-                .collect::<Result<Vec<_>, _>>()?,
-            scn.file.model.is_none() || scn.file.model == Some(scn.file.robot),
-        ),
+        RobotSetups::Quad(s) => unbounded(scn, s)?,
+        RobotSetups::Expr1(s) => unbounded(scn, s)?,
+        RobotSetups::Expr2(s) => unbounded(scn, s)?,
+        RobotSetups::Expr3(s) => unbounded(scn, s)?,
     };
     let mut assumptions = vec![
         "each joint's certificate is the scalar second-order loop's (continuous time, unsaturated) with d_max = D_i, the bound on |delta_i|".to_string(),
@@ -539,6 +554,9 @@ pub fn robot_conditions(scn: &RobotScenario) -> Result<RobotCheck, crate::Error>
         ),
         RobotSetups::Quad(_) => assumptions.push(
             "quadrotor_attitude: no bound on delta is derived for this robot; D is unbounded, so no condition can hold: the envelope is verified by simulation only".into(),
+        ),
+        RobotSetups::Expr1(_) | RobotSetups::Expr2(_) | RobotSetups::Expr3(_) => assumptions.push(
+            "expression robot: no bound on delta is derived for M, C, G given as expressions; D is unbounded, so no condition can hold: the envelope is verified by simulation only".into(),
         ),
     }
     assumptions.push("the non-PPF baseline has no envelope certificate and no command bound: its envelope and torque are verified by simulation only".into());

@@ -399,6 +399,9 @@ pub fn falsify_robot(
     match &scn.setups {
         RobotSetups::Arm(s) => falsify_setup(scn, s, o),
         RobotSetups::Quad(s) => falsify_setup(scn, s, o),
+        RobotSetups::Expr1(s) => falsify_setup(scn, s, o),
+        RobotSetups::Expr2(s) => falsify_setup(scn, s, o),
+        RobotSetups::Expr3(s) => falsify_setup(scn, s, o),
     }
 }
 

@@ -9,8 +9,11 @@
 
 mod analysis;
 mod build;
+pub mod expr;
 mod falsify;
 mod run;
+pub mod sweep;
+mod sweep_out;
 pub mod theory;
 mod tune;
 pub mod workspace;
@@ -25,6 +28,8 @@ pub use falsify::{
     reproducing_robot_file,
 };
 pub use run::{RobotMetricsFile, RobotOutput, RobotRun, RobotRunMetrics, run_robot};
+pub use sweep::{RobotSweep, is_robot_sweep};
+pub use sweep_out::{RobotSummary, RobotSweepReport, run_robot_sweep, runs_csv};
 pub use tune::{JointTune, ROUNDS, RobotTune, RobotTuneError, tune_robot};
 
 use crate::scenario::{ReferenceSpec, ScenarioError, SignalSpec, locate_error};
@@ -66,13 +71,15 @@ pub struct RobotFile {
 }
 
 /// The plant or the nominal model.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum RobotSpec {
     /// The two-link planar arm (Spong, Hutchinson & Vidyasagar 2006), 2 joints.
     TwoLinkArm(TwoLinkArmParams),
     /// A quadrotor's attitude in ZYX Euler angles (roll, pitch, yaw), 3 joints.
     QuadrotorAttitude(QuadrotorParams),
+    /// M, C and G as expression matrices (`joints` = 1 to 3), [`expr`].
+    Expression(expr::ExprRobotSpec),
 }
 
 impl RobotSpec {
@@ -81,6 +88,7 @@ impl RobotSpec {
         match self {
             RobotSpec::TwoLinkArm(_) => "two_link_arm",
             RobotSpec::QuadrotorAttitude(_) => "quadrotor_attitude",
+            RobotSpec::Expression(_) => "expression",
         }
     }
     /// The joints' names.
@@ -88,6 +96,10 @@ impl RobotSpec {
         match self {
             RobotSpec::TwoLinkArm(_) => &["q1", "q2"],
             RobotSpec::QuadrotorAttitude(_) => &["roll", "pitch", "yaw"],
+            RobotSpec::Expression(e) => {
+                const Q: [&str; expr::MAX_JOINTS] = ["q1", "q2", "q3"];
+                Q.get(..e.joints).unwrap_or(&Q)
+            }
         }
     }
 }

@@ -195,6 +195,9 @@ pub fn tune_robot(scn: &RobotScenario, o: &TuneOptions) -> Result<RobotTune, cra
         let joints = match &scn.setups {
             RobotSetups::Arm(s) => round(scn, s, spec, (&d, &budget), o)?,
             RobotSetups::Quad(s) => round(scn, s, spec, (&d, &budget), o)?,
+            RobotSetups::Expr1(s) => round(scn, s, spec, (&d, &budget), o)?,
+            RobotSetups::Expr2(s) => round(scn, s, spec, (&d, &budget), o)?,
+            RobotSetups::Expr3(s) => round(scn, s, spec, (&d, &budget), o)?,
         };
         let file = tuned_file(&scn.file, tuned_spec(spec, &joints), key);
         let text = toml::to_string(&file).map_err(|e| crate::Error::Failed(e.to_string()))?;
@@ -235,6 +238,6 @@ pub fn tune_robot(scn: &RobotScenario, o: &TuneOptions) -> Result<RobotTune, cra
 fn scn_mismatch(scn: &RobotScenario) -> bool {
     match &scn.setups {
         RobotSetups::Arm(s) => s.effective_bound.is_none(),
-        RobotSetups::Quad(_) => true,
+        _ => true,
     }
 }
