@@ -227,6 +227,32 @@ fn robot_u_max_refused(scenario: &str) -> Failure {
     .into()
 }
 
+/// `ppsmc falsify`: the robot search for a robot file, else the scalar one.
+fn falsify(
+    scenario: &str,
+    controller: Option<String>,
+    budget: usize,
+    seed: u64,
+    out: Option<&std::path::Path>,
+) -> Result<u8, Failure> {
+    if crate::robot_cmd::is_robot(scenario) {
+        let o = ppsmc_engine::robot::RobotFalsifyOptions {
+            controller,
+            budget,
+            seed,
+            ..Default::default()
+        };
+        return crate::robot_analysis_cmd::falsify(scenario, &o, out);
+    }
+    let opts = ppsmc_engine::falsify::FalsifyOptions {
+        controller,
+        budget,
+        seed,
+        ..Default::default()
+    };
+    Ok(crate::falsify_cmd::run(scenario, &opts, out)?)
+}
+
 /// Runs a parsed command line; the error carries the exit code.
 pub fn run(cli: Cli) -> Result<u8, Failure> {
     warn_if_shadowed(&cli.command);
@@ -267,24 +293,7 @@ pub fn run(cli: Cli) -> Result<u8, Failure> {
             budget,
             seed,
             out,
-        } => {
-            if crate::robot_cmd::is_robot(&scenario) {
-                let o = ppsmc_engine::robot::RobotFalsifyOptions {
-                    controller,
-                    budget,
-                    seed,
-                    ..Default::default()
-                };
-                return crate::robot_analysis_cmd::falsify(&scenario, &o, out.as_deref());
-            }
-            let opts = ppsmc_engine::falsify::FalsifyOptions {
-                controller,
-                budget,
-                seed,
-                ..Default::default()
-            };
-            Ok(crate::falsify_cmd::run(&scenario, &opts, out.as_deref())?)
-        }
+        } => falsify(&scenario, controller, budget, seed, out.as_deref()),
         Command::Bench { json, quick } => {
             crate::bench::run(json, quick)?;
             Ok(0)
