@@ -144,6 +144,11 @@ impl<T: Real> HybridGain<T> {
         })
     }
 
+    /// The Taylor coefficients of the Gaussian inner law (see [`HybridGain::inner`]).
+    pub(crate) fn gauss_poly(&self) -> [T; 5] {
+        self.gauss_poly
+    }
+
     /// The configuration this gain was built from.
     pub fn config(&self) -> &HybridGainConfig<T> {
         &self.cfg

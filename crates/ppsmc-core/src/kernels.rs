@@ -16,53 +16,67 @@
 // The coefficients are Boost's, digit for digit (as statrs has them).
 #![allow(clippy::excessive_precision, clippy::unreadable_literal)]
 
+use crate::lanes::{Arith, F64x, SHIFT};
 use num_traits::Float;
 
 /// The polynomial c[0] + c[1] z + ... + c[N-1] z^(N-1) in Estrin's form: pairs
 /// (c[2i] + c[2i+1] z), combined with z^2, z^4 and z^8 (written out for the sizes the
-/// kernels use; any other size falls back to Horner's rule).
+/// kernels use; any other size falls back to Horner's rule). Generic over [`Arith`]:
+/// the scalar kernels and the lanes evaluate the same expression tree.
 #[inline(always)]
-fn estrin<const N: usize>(z: f64, c: &[f64; N]) -> f64 {
+pub(crate) fn estrin<A: Arith, const N: usize>(z: A, c: &[f64; N]) -> A {
+    let k = A::splat;
     let z2 = z * z;
     let z4 = z2 * z2;
     // The first eight coefficients (p0..p7 with zeros beyond N).
     let low8 = |c0: f64, c1: f64, c2: f64, c3: f64, c4: f64, c5: f64, c6: f64, c7: f64| {
-        ((c0 + c1 * z) + z2 * (c2 + c3 * z)) + z4 * ((c4 + c5 * z) + z2 * (c6 + c7 * z))
+        ((k(c0) + k(c1) * z) + z2 * (k(c2) + k(c3) * z))
+            + z4 * ((k(c4) + k(c5) * z) + z2 * (k(c6) + k(c7) * z))
     };
     match *c.as_slice() {
         [c0, c1, c2, c3, c4, c5, c6] => {
-            ((c0 + c1 * z) + z2 * (c2 + c3 * z)) + z4 * ((c4 + c5 * z) + z2 * c6)
+            ((k(c0) + k(c1) * z) + z2 * (k(c2) + k(c3) * z))
+                + z4 * ((k(c4) + k(c5) * z) + z2 * k(c6))
         }
         [c0, c1, c2, c3, c4, c5, c6, c7] => low8(c0, c1, c2, c3, c4, c5, c6, c7),
         [c0, c1, c2, c3, c4, c5, c6, c7, c8] => {
-            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * c8
+            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * k(c8)
         }
         [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9] => {
-            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * (c8 + c9 * z)
+            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * (k(c8) + k(c9) * z)
         }
         [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10] => {
-            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * ((c8 + c9 * z) + z2 * c10)
+            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * ((k(c8) + k(c9) * z) + z2 * k(c10))
         }
         [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11] => {
             low8(c0, c1, c2, c3, c4, c5, c6, c7)
-                + (z4 * z4) * ((c8 + c9 * z) + z2 * (c10 + c11 * z))
+                + (z4 * z4) * ((k(c8) + k(c9) * z) + z2 * (k(c10) + k(c11) * z))
         }
         [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11, c12, c13] => {
             low8(c0, c1, c2, c3, c4, c5, c6, c7)
-                + (z4 * z4) * (((c8 + c9 * z) + z2 * (c10 + c11 * z)) + z4 * (c12 + c13 * z))
+                + (z4 * z4)
+                    * (((k(c8) + k(c9) * z) + z2 * (k(c10) + k(c11) * z))
+                        + z4 * (k(c12) + k(c13) * z))
         }
-        _ => c.iter().rev().fold(0.0, |acc, v| acc * z + v),
+        _ => c.iter().rev().fold(k(0.0), |acc, v| acc * z + k(*v)),
     }
+}
+
+/// The central range p <= 1/2 of [`erf_inv_impl`] (before the factor s), for f64 and
+/// lanes alike.
+#[inline(always)]
+pub(crate) fn erf_inv_central<A: Arith>(p: A) -> A {
+    let y = A::splat(0.0891314744949340820313);
+    let g = p * (p + A::splat(10.0));
+    let r = estrin(p, &AN) / estrin(p, &AD);
+    g * y + g * r
 }
 
 /// Boost's erf_inv_impl(p, q, s) (statrs 0.19): erfinv of p = 1 - q, times s.
 #[inline(always)]
 pub(crate) fn erf_inv_impl(p: f64, q: f64, s: f64) -> f64 {
     let result = if p <= 0.5 {
-        let y = 0.0891314744949340820313;
-        let g = p * (p + 10.0);
-        let r = estrin(p, &AN) / estrin(p, &AD);
-        g * y + g * r
+        erf_inv_central(p)
     } else if q >= 0.25 {
         let y = 2.249481201171875;
         let g = Float::sqrt(-2.0 * Float::ln(q));
@@ -156,21 +170,44 @@ const EXP_TAYLOR_Q: [f64; 12] = [
 /// the subnormal range) and NaN, the library's `exp`.
 #[inline(always)]
 pub(crate) fn exp(x: f64) -> f64 {
-    const LOG2E: f64 = core::f64::consts::LOG2_E;
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
-    const SHIFT: f64 = 6_755_399_441_055_744.0;
     if !(x.abs() < 708.0) {
         return exp_far(x);
     }
-    let kf = x * LOG2E + SHIFT;
-    let n = kf - SHIFT;
-    let r = (x - n * LN2_HI) - n * LN2_LO;
+    exp_near(x)
+}
+
+/// [`exp`] for |x| < 708 (no test), for f64 and lanes alike: x = n ln 2 + r with
+/// n = round(x / ln 2) by the 1.5 2^52 shift; e^r by [`EXP_TAYLOR_Q`]; times 2^n
+/// built from the bits of the shifted sum.
+#[inline(always)]
+pub(crate) fn exp_near<A: Arith>(x: A) -> A {
+    const LOG2E: f64 = core::f64::consts::LOG2_E;
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    let k = A::splat;
+    let kf = x * k(LOG2E) + k(SHIFT);
+    let n = kf - k(SHIFT);
+    let r = (x - n * k(LN2_HI)) - n * k(LN2_LO);
     // 1 + (e^r - 1): the small part first, so the one rounding of size 1 comes last.
-    let p = 1.0 + (r + (r * r) * estrin(r, &EXP_TAYLOR_Q));
+    let p = k(1.0) + (r + (r * r) * estrin(r, &EXP_TAYLOR_Q));
     // |n| <= 1022: 2^n is a normal number; n is the low bits of kf.
-    let k = (kf.to_bits() as i64).wrapping_sub(SHIFT.to_bits() as i64);
-    p * f64::from_bits(((k + 1023) as u64) << 52)
+    p * A::pow2_of_shifted(kf)
+}
+
+/// [`exp`] for N lanes: [`exp_near`] in every lane, and the library's for the lanes
+/// with |x| >= 708 or NaN (one call each, rare).
+#[inline(always)]
+pub(crate) fn exp_lanes<const N: usize>(x: F64x<N>) -> F64x<N> {
+    let far = x.abs().lt(F64x::splat(708.0)).not();
+    let mut y = exp_near(F64x::select(far, F64x::splat(0.0), x));
+    if far.any() {
+        for l in 0..N {
+            if far.test(l) {
+                y.set(l, exp_far(x.lane(l)));
+            }
+        }
+    }
+    y
 }
 
 /// e^x for |x| >= 708 or NaN: the library's (rare: chi near overflow).

@@ -227,6 +227,10 @@ impl<T: Real> LawCore<T> {
     pub fn u_max(&self) -> Option<T> {
         self.u_max
     }
+    /// The smallest |g| accepted.
+    pub fn g_min(&self) -> T {
+        self.g_min
+    }
 
     #[inline(always)]
     fn check(&self, m: &Measurement<T>) -> Result<(), StepError> {

@@ -45,6 +45,7 @@ pub mod error;
 pub mod estimator;
 pub mod gain;
 mod kernels;
+pub mod lanes;
 pub mod law;
 pub mod multi;
 pub mod paper;

@@ -1,0 +1,95 @@
+//! The exponential performance function of N lanes stepped through time together:
+//! [`ExpPpf::eval_seq`](crate::ppf::PerformanceFunction::eval_seq) with its memo, for
+//! N lanes that share the time grid (so the memo's decisions, which depend on t only,
+//! are shared) and may differ in (rho0, rho_inf, lambda). Mirrors ppf.rs operation for
+//! operation: w advances by one product per step and is recomputed exactly (the
+//! library's `exp`, one call per lane) every [`PpfMemo::anchor_every`] calls or when
+//! the step changes.
+
+use super::F64x;
+use crate::ppf::{ExpPpf, PpfMemo};
+use num_traits::Float;
+
+/// N exponential performance functions and their shared memo.
+#[derive(Debug, Clone, Copy)]
+pub struct LanePpf<const N: usize> {
+    rho0: F64x<N>,
+    rho_inf: F64x<N>,
+    lambda: F64x<N>,
+    w: F64x<N>,
+    q: F64x<N>,
+    t: f64,
+    h: f64,
+    since_anchor: u32,
+    has_prev: bool,
+    has_step: bool,
+}
+
+impl<const N: usize> LanePpf<N> {
+    /// The lanes' functions, memo empty (as a fresh [`PpfMemo`]).
+    pub fn new(ppf: [ExpPpf<f64>; N]) -> Self {
+        let z = F64x::splat(0.0);
+        Self {
+            rho0: F64x(ppf.map(|p| p.rho0())),
+            rho_inf: F64x(ppf.map(|p| p.rho_inf())),
+            lambda: F64x(ppf.map(|p| p.lambda())),
+            w: z,
+            q: z,
+            t: 0.0,
+            h: 0.0,
+            since_anchor: 0,
+            has_prev: false,
+            has_step: false,
+        }
+    }
+
+    /// Lane l's inf rho (rho_inf).
+    pub fn rho_inf(&self, l: usize) -> f64 {
+        self.rho_inf.lane(l)
+    }
+
+    #[inline(always)]
+    fn same_step(&self, h_now: f64, t: f64) -> bool {
+        let tol = self.h * 1e-9 + 4.0 * f64::EPSILON * t.abs();
+        (h_now - self.h).abs() <= tol
+    }
+
+    /// (rho(t), rho'(t)) of every lane, for calls in time order.
+    #[inline(always)]
+    pub fn eval_seq(&mut self, t: f64) -> (F64x<N>, F64x<N>) {
+        let every = PpfMemo::<f64>::anchor_every();
+        let h_now = t - self.t;
+        let w = if self.has_step && self.since_anchor < every && self.same_step(h_now, t) {
+            self.since_anchor += 1;
+            self.w * self.q
+        } else {
+            self.anchor(t, h_now)
+        };
+        self.t = t;
+        self.w = w;
+        (w + self.rho_inf, -self.lambda * w)
+    }
+
+    /// The exact w(t) = (rho0 - rho_inf) e^{-lambda t}; learns the step when it is new.
+    #[cold]
+    #[inline(never)]
+    fn anchor(&mut self, t: f64, h_now: f64) -> F64x<N> {
+        if self.has_prev && h_now > 0.0 && h_now.is_finite() {
+            if !(self.has_step && self.same_step(h_now, t)) {
+                self.h = h_now;
+                self.q = (-self.lambda).map(|nl| Float::exp(nl * h_now));
+                self.has_step = true;
+            }
+        } else {
+            self.has_step = false;
+        }
+        self.has_prev = t.is_finite();
+        self.since_anchor = 1;
+        let mut w = self.rho0 - self.rho_inf;
+        for l in 0..N {
+            let e = Float::exp(-self.lambda.lane(l) * t);
+            w.set(l, w.lane(l) * e);
+        }
+        w
+    }
+}
