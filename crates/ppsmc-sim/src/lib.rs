@@ -19,6 +19,7 @@
 
 pub mod deployed;
 pub mod disturbance;
+pub mod lanes;
 pub mod metrics;
 pub mod plant;
 pub mod robot;

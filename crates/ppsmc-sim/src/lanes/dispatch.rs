@@ -1,0 +1,137 @@
+//! Which instruction set steps the lanes, picked at run time: the release binary stays
+//! baseline x86-64 and the lane loop ([`run_batch`], `#[inline(always)]`) is compiled
+//! three times, for SSE2 (the baseline), AVX2 and AVX-512F, behind
+//! `#[target_feature]`; [`Isa::detect`] takes the widest this CPU has. `PPSMC_ISA`
+//! (`scalar`, `sse2`, `avx2`, `avx512`) forces one (for tests and benchmarks;
+//! `scalar` runs each lane through the scalar loop). The copies differ only in the
+//! vector width LLVM uses: every operation is the same IEEE operation (no fused
+//! multiply-add is enabled or written), so every path gives the same bits.
+//!
+//! The only `unsafe` of the crate is here: calling a `#[target_feature]` function,
+//! which is sound once the feature is detected.
+#![allow(unsafe_code)]
+
+use super::{Batch, run_batch};
+use crate::simulate::Stop;
+use crate::trace::Recorder;
+
+/// An instruction-set path of the lanes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Isa {
+    /// No lanes: each run through the scalar loop.
+    Scalar,
+    /// Lanes in baseline x86-64 (SSE2) or the target's baseline elsewhere.
+    Sse2,
+    /// Lanes compiled for AVX2.
+    Avx2,
+    /// Lanes compiled for AVX-512F.
+    Avx512,
+}
+
+/// A `PPSMC_ISA` value that is unknown or that this CPU cannot run.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum IsaError {
+    /// Not one of the names.
+    #[error("PPSMC_ISA = `{0}`: expected one of scalar, sse2, avx2, avx512")]
+    Unknown(String),
+    /// The CPU lacks the instruction set.
+    #[error("PPSMC_ISA = `{0}`: this CPU does not support {0} (supported here: {1})")]
+    Unsupported(String, String),
+}
+
+impl Isa {
+    /// Every path, narrowest first.
+    pub const ALL: [Isa; 4] = [Isa::Scalar, Isa::Sse2, Isa::Avx2, Isa::Avx512];
+
+    /// The `PPSMC_ISA` name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Isa::Scalar => "scalar",
+            Isa::Sse2 => "sse2",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+
+    /// Whether this CPU runs the path.
+    pub fn supported(self) -> bool {
+        match self {
+            Isa::Scalar | Isa::Sse2 => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            Isa::Avx2 | Isa::Avx512 => false,
+        }
+    }
+
+    /// The widest lanes path this CPU runs.
+    pub fn detect() -> Isa {
+        [Isa::Avx512, Isa::Avx2]
+            .into_iter()
+            .find(|i| i.supported())
+            .unwrap_or(Isa::Sse2)
+    }
+
+    /// The path named `s`, if this CPU runs it.
+    pub fn parse(s: &str) -> Result<Isa, IsaError> {
+        let isa = Isa::ALL
+            .into_iter()
+            .find(|i| i.name() == s.trim())
+            .ok_or_else(|| IsaError::Unknown(s.to_string()))?;
+        if !isa.supported() {
+            let here: Vec<&str> = Isa::ALL
+                .into_iter()
+                .filter(|i| i.supported())
+                .map(Isa::name)
+                .collect();
+            return Err(IsaError::Unsupported(isa.name().into(), here.join(", ")));
+        }
+        Ok(isa)
+    }
+
+    /// `PPSMC_ISA` when set (checked), else [`Isa::detect`].
+    pub fn from_env() -> Result<Isa, IsaError> {
+        match std::env::var("PPSMC_ISA") {
+            Ok(v) if !v.is_empty() => Isa::parse(&v),
+            _ => Ok(Isa::detect()),
+        }
+    }
+}
+
+/// Runs the batch on path `isa` (which must be [`Isa::supported`]; an unsupported one
+/// falls back to SSE2), feeding lane l's rows to `recs[l]` for the live lanes; returns
+/// each lane's stop (lanes past the live ones: [`Stop::Horizon`], not simulated).
+pub fn simulate_lanes<const N: usize, R: Recorder>(
+    isa: Isa,
+    batch: &Batch<N>,
+    recs: &mut [R],
+) -> [Stop; N] {
+    match isa {
+        Isa::Scalar => batch.simulate_scalar(recs),
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 if isa.supported() => {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            unsafe { run_avx2(batch, recs) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 if isa.supported() => {
+            // SAFETY: the CPU has AVX-512F (checked just above).
+            unsafe { run_avx512(batch, recs) }
+        }
+        _ => run_batch(batch, recs),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2<const N: usize, R: Recorder>(batch: &Batch<N>, recs: &mut [R]) -> [Stop; N] {
+    run_batch(batch, recs)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn run_avx512<const N: usize, R: Recorder>(batch: &Batch<N>, recs: &mut [R]) -> [Stop; N] {
+    run_batch(batch, recs)
+}

@@ -1,0 +1,189 @@
+//! The lane simulator against the scalar loop, bit for bit: random batches of 4 and 8
+//! runs (random x0, sine or constant disturbances, plant parameters, gains, c, PPF),
+//! the three second-order laws, Euler and RK4, on every instruction-set path this CPU
+//! runs; the batches include runs that leave the envelope (the barrier law stops
+//! there) at different steps and partial batches. The metrics (`MetricsAcc`,
+//! `StepAcc`) and the stop of each lane must print exactly as the scalar loop's, and a
+//! traced lane's rows must be the scalar trace's bits.
+
+use ppsmc_core::prelude::*;
+use ppsmc_sim::lanes::{Batch, Isa, LaneRun, LaneSignal, simulate_lanes};
+use ppsmc_sim::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn random_run(rng: &mut ChaCha8Rng, kind: LawKind, sine: bool, wild: bool) -> LaneRun {
+    let rho_inf = rng.random_range(0.2..0.5);
+    let rho0 = rho_inf + rng.random_range(1.0..2.5);
+    let ppf = ExpPpf::new(ExpPpfConfig {
+        rho0,
+        rho_inf,
+        lambda: rng.random_range(0.5..2.0),
+    })
+    .unwrap();
+    let gain = HybridGainConfig {
+        k0: rng.random_range(0.3..1.5),
+        k1: rng.random_range(0.5..2.0),
+        gamma: 0.7,
+        eps0: 0.3,
+        eps: 0.01,
+        inner: InnerLaw::Gaussian { lambda: 0.9 },
+    };
+    let lc = LawConfig::new(gain)
+        .with_sign(SignFn::Smooth { delta: 0.01 })
+        .with_u_max(Some(rng.random_range(3.0..8.0)));
+    let law = Law::new(kind, ppf, rng.random_range(0.5..4.0), lc).unwrap();
+    // Wild runs: a large disturbance and a start near the boundary moving out.
+    let amp = if wild {
+        rng.random_range(2.0..20.0)
+    } else {
+        rng.random_range(0.0..0.5)
+    };
+    let signal = if sine {
+        LaneSignal::Sine(Sine {
+            amplitude: amp,
+            omega: rng.random_range(1.0..30.0),
+            phase: rng.random_range(0.0..6.28),
+        })
+    } else {
+        LaneSignal::Constant(amp * if rng.random_bool(0.5) { 1.0 } else { -1.0 })
+    };
+    let r = if wild {
+        0.97
+    } else {
+        rng.random_range(-0.9..0.9)
+    };
+    let e1: f64 = r * rho0;
+    let e2 = if wild {
+        e1.signum() * 2.0
+    } else {
+        rng.random_range(-1.0..1.0)
+    };
+    LaneRun {
+        plant: OscillatorPlant::new(rng.random_range(1.0..3.0), rng.random_range(0.0..0.5))
+            .unwrap(),
+        law,
+        signal,
+        x0: [e1, e2],
+    }
+}
+
+type Acc = (MetricsAcc, StepAcc);
+
+fn acc(run: &LaneRun) -> Acc {
+    let rho_inf = match &run.law {
+        Law::PpfAsWritten(l) => l.ppf().rho_inf(),
+        Law::NonPpf(l) => l.ppf().rho_inf(),
+        Law::PpfBarrier(l) => l.ppf().rho_inf(),
+        Law::FirstOrderPpf(l) => l.ppf().rho_inf(),
+    };
+    (MetricsAcc::new(0.01), StepAcc::new(rho_inf))
+}
+
+fn report((m, s): Acc, stop: &Stop) -> String {
+    format!("{:?} {:?} {stop:?}", m.finish(), s.finish())
+}
+
+fn check<const N: usize>(seed: u64, kind: LawKind, integrator: Integrator) -> usize {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let sine = rng.random_bool(0.8);
+    let live = if rng.random_bool(0.25) {
+        rng.random_range(1..N)
+    } else {
+        N
+    };
+    let runs: Vec<LaneRun> = (0..live)
+        .map(|_| {
+            let wild = rng.random_bool(0.3);
+            random_run(&mut rng, kind, sine, wild)
+        })
+        .collect();
+    let cfg = SimConfig {
+        t_end: 1.5,
+        dt: 1e-3,
+        integrator,
+    };
+    let batch = Batch::<N>::new(&runs, &cfg).expect("one shape");
+    let want: Vec<String> = runs
+        .iter()
+        .map(|r| {
+            let mut a = acc(r);
+            let stop = r.simulate_scalar(&cfg, &mut a);
+            report(a, &stop)
+        })
+        .collect();
+    let mut early = 0;
+    for isa in Isa::ALL.into_iter().filter(|i| i.supported()) {
+        let mut recs: Vec<Acc> = runs.iter().map(acc).collect();
+        let stops = simulate_lanes(isa, &batch, &mut recs);
+        for (l, a) in recs.into_iter().enumerate() {
+            let got = report(a, &stops[l]);
+            assert_eq!(
+                got, want[l],
+                "seed {seed} {kind:?} {integrator:?} {isa:?} lane {l}"
+            );
+            early += usize::from(!stops[l].completed());
+        }
+    }
+    early
+}
+
+#[test]
+fn lanes_equal_the_scalar_loop_on_every_path() {
+    let mut early = 0;
+    let mut seed = 0;
+    for kind in [LawKind::PpfAsWritten, LawKind::NonPpf, LawKind::PpfBarrier] {
+        for integrator in [Integrator::Euler, Integrator::Rk4] {
+            for _ in 0..3 {
+                seed += 1;
+                early += check::<4>(seed, kind, integrator);
+                early += check::<8>(seed + 100, kind, integrator);
+            }
+        }
+    }
+    // Some runs stopped early (the barrier law at the envelope), at different steps.
+    assert!(early > 0, "no run stopped early");
+}
+
+#[test]
+fn a_traced_lane_has_the_scalar_trace() {
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    for kind in [LawKind::PpfAsWritten, LawKind::PpfBarrier] {
+        let runs: Vec<LaneRun> = (0..4)
+            .map(|i| random_run(&mut rng, kind, true, i == 2))
+            .collect();
+        let cfg = SimConfig {
+            t_end: 1.0,
+            dt: 1e-3,
+            integrator: Integrator::Rk4,
+        };
+        let batch = Batch::<4>::new(&runs, &cfg).unwrap();
+        let mut lanes: Vec<Trace> = vec![Trace::default(); 4];
+        let stops = simulate_lanes(Isa::detect(), &batch, &mut lanes);
+        for (l, r) in runs.iter().enumerate() {
+            let mut t = Trace::default();
+            let stop = r.simulate_scalar(&cfg, &mut t);
+            assert_eq!(format!("{stop:?}"), format!("{:?}", stops[l]));
+            assert_eq!(t.len(), lanes[l].len());
+            for (a, b) in t.u.iter().zip(&lanes[l].u) {
+                assert_eq!(a.to_bits(), b.to_bits());
+            }
+            for (a, b) in t.e1.iter().zip(&lanes[l].e1) {
+                assert_eq!(a.to_bits(), b.to_bits());
+            }
+        }
+    }
+}
+
+#[test]
+fn isa_names_are_checked() {
+    assert!(matches!(
+        Isa::parse("avx9"),
+        Err(ppsmc_sim::lanes::IsaError::Unknown(_))
+    ));
+    assert_eq!(Isa::parse("scalar"), Ok(Isa::Scalar));
+    assert_eq!(Isa::parse("sse2"), Ok(Isa::Sse2));
+    for i in Isa::ALL {
+        assert_eq!(Isa::parse(i.name()).is_ok(), i.supported(), "{i:?}");
+    }
+}
