@@ -17,6 +17,7 @@
 #![allow(clippy::excessive_precision, clippy::unreadable_literal)]
 
 use crate::lanes::{Arith, F64x, SHIFT};
+use core::ops::Not;
 use num_traits::Float;
 
 /// The polynomial c[0] + c[1] z + ... + c[N-1] z^(N-1) in Estrin's form: pairs

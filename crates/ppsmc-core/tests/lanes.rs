@@ -4,6 +4,8 @@
 //! anchors) over random states: inside, near and outside the envelope, inside and
 //! around the tube |s| = eps, far out (saturated), and non-finite inputs.
 
+#![allow(clippy::needless_range_loop)]
+
 use ppsmc_core::lanes::F64x;
 use ppsmc_core::lanes::law::{LaneLaw, LaneMeasurement};
 use ppsmc_core::prelude::*;

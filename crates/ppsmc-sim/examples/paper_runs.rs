@@ -4,7 +4,11 @@
 //! run with RUNS = 1 and 2 and take the difference over 10^4 steps) and for the
 //! cross-check of `bench/compare` (prints the metrics as JSON).
 //!
-//! `cargo run --release -p ppsmc-sim --example paper_runs -- LAW [euler|rk4] [RUNS]`
+//! With LANES = 4 or 8, each of the RUNS is a batch of LANES copies stepped together
+//! in lanes (`ppsmc_sim::lanes`, on `PPSMC_ISA` or the widest instruction set), and the
+//! metrics printed are lane 0's (the same bits).
+//!
+//! `cargo run --release -p ppsmc-sim --example paper_runs -- LAW [euler|rk4] [RUNS] [LANES]`
 use ppsmc_core::prelude::*;
 use ppsmc_sim::prelude::*;
 
@@ -30,8 +34,27 @@ fn main() {
         integrator,
         ..SimConfig::default()
     };
+    let lanes: usize = args.get(4).and_then(|r| r.parse().ok()).unwrap_or(1);
     let mut last = None;
-    for _ in 0..runs {
+    if lanes > 1 {
+        let isa = ppsmc_sim::lanes::Isa::from_env().unwrap_or_else(|e| {
+            eprintln!("{e}");
+            std::process::exit(2);
+        });
+        let run = ppsmc_sim::lanes::LaneRun {
+            plant,
+            law,
+            signal: ppsmc_sim::lanes::LaneSignal::of(&Signal::paper()).expect("a sine"),
+            x0: ppsmc_core::paper::E0,
+        };
+        for _ in 0..runs {
+            last = Some(match lanes {
+                4 => lanes_of::<4>(run, &cfg, isa),
+                _ => lanes_of::<8>(run, &cfg, isa),
+            });
+        }
+    }
+    for _ in 0..if lanes > 1 { 0 } else { runs } {
         let mut acc = MetricsAcc::new(0.01);
         let stop = simulate_signal_into(
             &plant,
@@ -61,4 +84,19 @@ fn main() {
             m.time_outside
         );
     }
+}
+
+/// One batch of N copies of `run` in lanes with the lane metrics; lane 0's stop and
+/// metrics.
+fn lanes_of<const N: usize>(
+    run: ppsmc_sim::lanes::LaneRun,
+    cfg: &SimConfig,
+    isa: ppsmc_sim::lanes::Isa,
+) -> (Stop, Metrics) {
+    let runs = [std::hint::black_box(run); N];
+    let batch = ppsmc_sim::lanes::Batch::<N>::new(&runs, cfg).expect("one shape");
+    let mut rec = ppsmc_sim::lanes::LaneMetrics::<N>::new([0.01; N]);
+    let stop = ppsmc_sim::lanes::simulate_lanes_into(isa, &batch, &mut rec)[0];
+    let m = rec.finish().into_iter().next().unwrap_or_default();
+    (stop, m)
 }

@@ -74,23 +74,23 @@ pub struct Metrics {
 /// the same order as the plain formulas, so the results are the same bits.
 #[derive(Debug, Clone)]
 pub struct MetricsAcc {
-    eps: f64,
+    pub(crate) eps: f64,
     /// Whether a row has been seen (the `prev_*` fields hold it).
-    started: bool,
+    pub(crate) started: bool,
     /// The previous row's t, |e1|, e1^2, u and |e1| - rho.
-    prev_t: f64,
-    prev_a: f64,
-    prev_sq: f64,
-    prev_u: f64,
-    prev_v: f64,
-    first_t: f64,
-    m: Metrics,
-    tv: f64,
-    n: u64,
-    n_sat: u64,
+    pub(crate) prev_t: f64,
+    pub(crate) prev_a: f64,
+    pub(crate) prev_sq: f64,
+    pub(crate) prev_u: f64,
+    pub(crate) prev_v: f64,
+    pub(crate) first_t: f64,
+    pub(crate) m: Metrics,
+    pub(crate) tv: f64,
+    pub(crate) n: u64,
+    pub(crate) n_sat: u64,
     /// Whether the last row's command was saturated (held by [`Recorder::exit`]).
-    last_saturated: bool,
-    open_violation: Option<[f64; 2]>,
+    pub(crate) last_saturated: bool,
+    pub(crate) open_violation: Option<[f64; 2]>,
 }
 
 impl MetricsAcc {
@@ -138,7 +138,7 @@ impl MetricsAcc {
     /// step from the previous row (`None` for the first row).
     #[cold]
     #[inline(never)]
-    fn outside(&mut self, t: f64, v: f64, h: Option<f64>) {
+    pub(crate) fn outside(&mut self, t: f64, v: f64, h: Option<f64>) {
         let m = &mut self.m;
         if v >= 0.0 && !m.exited {
             m.exited = true;

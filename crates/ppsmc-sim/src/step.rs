@@ -72,14 +72,14 @@ pub struct StepInfo {
 /// `(MetricsAcc, StepAcc)`).
 #[derive(Debug, Clone)]
 pub struct StepAcc {
-    rho_inf: f64,
-    e0: Option<f64>,
-    last_e1: f64,
-    y_max: f64,
-    y_min: f64,
-    peak: f64,
-    peak_time: Option<f64>,
-    settled_rho_inf: Option<f64>,
+    pub(crate) rho_inf: f64,
+    pub(crate) e0: Option<f64>,
+    pub(crate) last_e1: f64,
+    pub(crate) y_max: f64,
+    pub(crate) y_min: f64,
+    pub(crate) peak: f64,
+    pub(crate) peak_time: Option<f64>,
+    pub(crate) settled_rho_inf: Option<f64>,
 }
 
 impl StepAcc {

@@ -7,7 +7,9 @@
 //! traced lane's rows must be the scalar trace's bits.
 
 use ppsmc_core::prelude::*;
-use ppsmc_sim::lanes::{Batch, Isa, LaneRun, LaneSignal, simulate_lanes};
+use ppsmc_sim::lanes::{
+    Batch, Isa, LaneMetrics, LaneRun, LaneSignal, LaneStep, simulate_lanes, simulate_lanes_into,
+};
 use ppsmc_sim::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -43,7 +45,7 @@ fn random_run(rng: &mut ChaCha8Rng, kind: LawKind, sine: bool, wild: bool) -> La
         LaneSignal::Sine(Sine {
             amplitude: amp,
             omega: rng.random_range(1.0..30.0),
-            phase: rng.random_range(0.0..6.28),
+            phase: rng.random_range(0.0..std::f64::consts::TAU),
         })
     } else {
         LaneSignal::Constant(amp * if rng.random_bool(0.5) { 1.0 } else { -1.0 })
@@ -70,14 +72,17 @@ fn random_run(rng: &mut ChaCha8Rng, kind: LawKind, sine: bool, wild: bool) -> La
 
 type Acc = (MetricsAcc, StepAcc);
 
-fn acc(run: &LaneRun) -> Acc {
-    let rho_inf = match &run.law {
+fn rho_inf(run: &LaneRun) -> f64 {
+    match &run.law {
         Law::PpfAsWritten(l) => l.ppf().rho_inf(),
         Law::NonPpf(l) => l.ppf().rho_inf(),
         Law::PpfBarrier(l) => l.ppf().rho_inf(),
         Law::FirstOrderPpf(l) => l.ppf().rho_inf(),
-    };
-    (MetricsAcc::new(0.01), StepAcc::new(rho_inf))
+    }
+}
+
+fn acc(run: &LaneRun) -> Acc {
+    (MetricsAcc::new(0.01), StepAcc::new(rho_inf(run)))
 }
 
 fn report((m, s): Acc, stop: &Stop) -> String {
@@ -123,6 +128,18 @@ fn check<const N: usize>(seed: u64, kind: LawKind, integrator: Integrator) -> us
                 "seed {seed} {kind:?} {integrator:?} {isa:?} lane {l}"
             );
             early += usize::from(!stops[l].completed());
+        }
+        // The structure-of-arrays accumulators give the same bits.
+        let ri: [f64; N] = core::array::from_fn(|l| runs.get(l).map_or(0.3, rho_inf));
+        let mut soa = (LaneMetrics::<N>::new([0.01; N]), LaneStep::<N>::new(ri));
+        let stops = simulate_lanes_into(isa, &batch, &mut soa);
+        let (m, s) = (soa.0.finish(), soa.1.finish());
+        for l in 0..live {
+            let got = format!("{:?} {:?} {:?}", m[l], s[l], stops[l]);
+            assert_eq!(
+                got, want[l],
+                "seed {seed} {kind:?} {integrator:?} {isa:?} SoA lane {l}"
+            );
         }
     }
     early

@@ -15,13 +15,18 @@
 //!   throughput (wall time of the batch / runs), so ns per step is wall time per step
 //!   of all the runs together.
 //!
+//! - Lanes: the same runs stepped 4 or 8 at a time by `ppsmc_sim::lanes` (as `ppsmc
+//!   sweep` steps them) on the instruction set `PPSMC_ISA` names or the widest this CPU
+//!   runs; ns per step is per run (batch time / (lanes x steps)).
+//!
 //! Every figure is the median over repeats. `--json` prints
-//! `{"cases": [{"name", "law", "threads", "ns_per_step", "runs_per_s"}]}`.
+//! `{"cases": [{"name", "law", "threads", "lanes", "isa", "ns_per_step", "runs_per_s"}]}`.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use ppsmc_sim::lanes::{Batch, Isa, LaneMetrics, LaneRun, LaneSignal, simulate_lanes_into};
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -37,6 +42,10 @@ struct Case {
     law: &'static str,
     /// Threads used.
     threads: usize,
+    /// Runs stepped together per thread: 1 for the scalar loop, 4 or 8 for the lanes.
+    lanes: usize,
+    /// The instruction-set path: `scalar`, or the lanes' (`sse2`, `avx2`, `avx512`).
+    isa: &'static str,
     /// Median nanoseconds per simulation step (plant + controller + integrator +
     /// online metrics).
     ns_per_step: f64,
@@ -134,13 +143,13 @@ impl Effort {
     }
 }
 
-/// Seconds per run: median over repeats of a batch of `batch` runs on this thread.
-fn one_thread(sc: &Bench, batch: usize, repeats: usize) -> f64 {
+/// Seconds per call of `run`: median over repeats of `batch` calls on this thread.
+fn one_thread(run: &(dyn Fn() -> f64 + Sync), batch: usize, repeats: usize) -> f64 {
     let per_run: Vec<f64> = (0..repeats)
         .map(|_| {
             let t0 = Instant::now();
             for _ in 0..batch {
-                black_box(sc.run());
+                black_box(run());
             }
             t0.elapsed().as_secs_f64() / batch as f64
         })
@@ -148,12 +157,13 @@ fn one_thread(sc: &Bench, batch: usize, repeats: usize) -> f64 {
     median(per_run)
 }
 
-/// Wall seconds per run: median over repeats of `batch` runs spread over the pool.
-fn all_threads(sc: &Bench, batch: usize, repeats: usize) -> f64 {
+/// Wall seconds per call of `run`: median over repeats of `batch` calls spread over
+/// the pool.
+fn all_threads(run: &(dyn Fn() -> f64 + Sync), batch: usize, repeats: usize) -> f64 {
     let per_run: Vec<f64> = (0..repeats)
         .map(|_| {
             let t0 = Instant::now();
-            let s: f64 = (0..batch).into_par_iter().map(|_| sc.run().1).sum();
+            let s: f64 = (0..batch).into_par_iter().map(|_| run()).sum();
             black_box(s);
             t0.elapsed().as_secs_f64() / batch as f64
         })
@@ -161,8 +171,73 @@ fn all_threads(sc: &Bench, batch: usize, repeats: usize) -> f64 {
     median(per_run)
 }
 
-fn measure(effort: Effort) -> Result<Vec<Case>> {
+/// The runs of `Bench` stepped `N` at a time in lanes on `isa`, with the online metrics
+/// per lane (`LaneMetrics`, as sweeps record them); returns the sum of J_u.
+fn lane_batch<const N: usize>(b: &Bench, isa: Isa) -> f64 {
+    let scenario::BuiltPlant::Oscillator(plant) = &b.sc.plant else {
+        return f64::NAN;
+    };
+    let (Some(signal), Ok(law)) = (
+        LaneSignal::of(&b.sc.disturbance),
+        b.sc.law(&black_box(b.def).spec, black_box(b.x0)),
+    ) else {
+        return f64::NAN;
+    };
+    let run = LaneRun {
+        plant: *plant,
+        law,
+        signal,
+        x0: b.x0,
+    };
+    let Some(batch) = Batch::<N>::new(&[run; N], &b.sc.sim) else {
+        return f64::NAN;
+    };
+    let mut rec = LaneMetrics::<N>::new([b.def.spec.gain.eps; N]);
+    simulate_lanes_into(isa, &batch, &mut rec);
+    rec.finish().into_iter().map(|m| m.j_u).sum()
+}
+
+/// The cases of one law: the scalar loop and the lanes (4 and 8), one thread and all.
+fn law_cases(b: &Bench, name: &str, batch: usize, effort: Effort, isa: Isa) -> Vec<Case> {
     let threads = rayon::current_num_threads().max(1);
+    let steps = b.sc.sim.steps() as f64;
+    let law = b.def.spec.law.name();
+    let scalar = || b.run().1;
+    let l4 = || lane_batch::<4>(b, isa);
+    let l8 = || lane_batch::<8>(b, isa);
+    let variants: [(usize, &'static str, &(dyn Fn() -> f64 + Sync)); 3] = [
+        (1, "scalar", &scalar),
+        (4, isa.name(), &l4),
+        (8, isa.name(), &l8),
+    ];
+    let mut cases = Vec::new();
+    for (lanes, isa_name, f) in variants {
+        let calls = batch.div_ceil(lanes);
+        let s1 = one_thread(f, calls, effort.repeats) / lanes as f64;
+        let sn =
+            all_threads(f, (2 * calls * threads).max(4 * threads), effort.repeats) / lanes as f64;
+        for (t, s) in [(1, s1), (threads, sn)] {
+            cases.push(Case {
+                name: name.to_string(),
+                law,
+                threads: t,
+                lanes,
+                isa: isa_name,
+                ns_per_step: s * 1e9 / steps,
+                runs_per_s: 1.0 / s,
+            });
+        }
+    }
+    cases
+}
+
+fn measure(effort: Effort) -> Result<Vec<Case>> {
+    let isa = match Isa::from_env()? {
+        // `scalar` forces the lanes off in sweeps; the bench's lane cases then use the
+        // baseline lanes.
+        Isa::Scalar => Isa::Sse2,
+        i => i,
+    };
     let mut cases = Vec::new();
     for integrator in [Integrator::Euler, Integrator::Rk4] {
         let scen = paper_scenario(integrator)?;
@@ -170,7 +245,6 @@ fn measure(effort: Effort) -> Result<Vec<Case>> {
             .initial
             .first()
             .context("the paper scenario has no initial state")?;
-        let steps = scen.sim.steps() as f64;
         for def in &scen.controllers {
             let law = def.spec.law.name();
             // Check the law builds and the run completes, warm up, and size the batches.
@@ -189,25 +263,21 @@ fn measure(effort: Effort) -> Result<Vec<Case>> {
             for _ in 0..3 {
                 black_box(sc.run());
             }
+            // The lanes give the scalar loop's bits (here: J_u of every lane).
+            let j = sc.run().1;
+            let (j4, j8) = (lane_batch::<4>(&sc, isa), lane_batch::<8>(&sc, isa));
+            let sum = |n: usize| (0..n).map(|_| j).sum::<f64>();
+            if j4.to_bits() != sum(4).to_bits() || j8.to_bits() != sum(8).to_bits() {
+                bail!(
+                    "{law} with {}: the lanes ({}) disagree with the scalar loop",
+                    integrator.name(),
+                    isa.name()
+                );
+            }
             let first = t0.elapsed().as_secs_f64() / 4.0;
             let batch = ((effort.target.as_secs_f64() / first.max(1e-7)) as usize).clamp(1, 10_000);
             let name = format!("paper_second_order/{}", integrator.name());
-            let s1 = one_thread(&sc, batch, effort.repeats);
-            cases.push(Case {
-                name: name.clone(),
-                law,
-                threads: 1,
-                ns_per_step: s1 * 1e9 / steps,
-                runs_per_s: 1.0 / s1,
-            });
-            let sn = all_threads(&sc, (2 * batch * threads).max(4 * threads), effort.repeats);
-            cases.push(Case {
-                name,
-                law,
-                threads,
-                ns_per_step: sn * 1e9 / steps,
-                runs_per_s: 1.0 / sn,
-            });
+            cases.extend(law_cases(&sc, &name, batch, effort, isa));
         }
     }
     Ok(cases)
@@ -227,15 +297,17 @@ pub fn run(json: bool, quick: bool) -> Result<()> {
         effort.repeats
     );
     println!(
-        "{:<26} {:<16} {:>7} {:>12} {:>12} {:>12}",
-        "case", "law", "threads", "ns/step", "ms/run", "runs/s"
+        "{:<26} {:<16} {:>7} {:>5} {:>6} {:>12} {:>12} {:>12}",
+        "case", "law", "threads", "lanes", "isa", "ns/step", "ms/run", "runs/s"
     );
     for c in &cases {
         println!(
-            "{:<26} {:<16} {:>7} {:>12.1} {:>12.3} {:>12.0}",
+            "{:<26} {:<16} {:>7} {:>5} {:>6} {:>12.1} {:>12.3} {:>12.0}",
             c.name,
             c.law,
             c.threads,
+            c.lanes,
+            c.isa,
             c.ns_per_step,
             1e3 / c.runs_per_s,
             c.runs_per_s

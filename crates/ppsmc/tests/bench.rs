@@ -1,4 +1,5 @@
-//! `ppsmc bench --json --quick`: the layout the issue asks for, every case present once,
+//! `ppsmc bench --json --quick`: the layout the issue asks for (scalar cases with
+//! `lanes: 1`, lane cases with 4 and 8), every case present once,
 //! and figures that are consistent with each other (runs per second is the inverse of
 //! seconds per run, and ns per step is seconds per run over the 10^4 steps).
 
@@ -24,11 +25,26 @@ fn bench_json_has_every_case_with_consistent_figures() {
         keys.sort_unstable();
         assert_eq!(
             keys,
-            ["law", "name", "ns_per_step", "runs_per_s", "threads"]
+            [
+                "isa",
+                "lanes",
+                "law",
+                "name",
+                "ns_per_step",
+                "runs_per_s",
+                "threads"
+            ]
         );
         let name = c["name"].as_str().unwrap().to_string();
         let law = c["law"].as_str().unwrap().to_string();
         let threads = c["threads"].as_u64().unwrap();
+        let lanes = c["lanes"].as_u64().unwrap();
+        let isa = c["isa"].as_str().unwrap();
+        assert_eq!(
+            lanes == 1,
+            isa == "scalar",
+            "{name} {law}: lanes {lanes} on {isa}"
+        );
         let ns = c["ns_per_step"].as_f64().unwrap();
         let rps = c["runs_per_s"].as_f64().unwrap();
         assert!(ns.is_finite() && ns > 0.0, "{name} {law}: ns_per_step {ns}");
@@ -38,7 +54,7 @@ fn bench_json_has_every_case_with_consistent_figures() {
             (seconds_per_run * 1e9 / 1e4 - ns).abs() <= 1e-9 * ns,
             "{name} {law}: {ns} ns/step against {rps} runs/s"
         );
-        seen.push((name, law, threads));
+        seen.push((name, law, threads, lanes));
     }
     let threads_all = cases
         .iter()
@@ -48,16 +64,19 @@ fn bench_json_has_every_case_with_consistent_figures() {
     for integrator in ["euler", "rk4"] {
         for law in ["non_ppf", "ppf_as_written", "ppf_barrier"] {
             for threads in [1, threads_all] {
-                let want = (
-                    format!("paper_second_order/{integrator}"),
-                    law.to_string(),
-                    threads,
-                );
-                assert!(seen.contains(&want), "missing {want:?} in {seen:?}");
+                for lanes in [1, 4, 8] {
+                    let want = (
+                        format!("paper_second_order/{integrator}"),
+                        law.to_string(),
+                        threads,
+                        lanes,
+                    );
+                    assert!(seen.contains(&want), "missing {want:?} in {seen:?}");
+                }
             }
         }
     }
-    assert_eq!(seen.len(), 12);
+    assert_eq!(seen.len(), 36);
 }
 
 #[test]
@@ -71,6 +90,6 @@ fn bench_table_names_the_scenario() {
         text.lines()
             .filter(|l| l.starts_with("paper_second_order/"))
             .count(),
-        12
+        36
     );
 }

@@ -21,6 +21,7 @@ use crate::kernels::{erf_inv_central, erf_inv_impl, exp_lanes};
 use crate::law::{Law, LawCore};
 use crate::ppf::ExpPpf;
 use crate::sign::SignFn;
+use core::ops::Not;
 use num_traits::Float;
 
 /// Which second-order law the lanes run.

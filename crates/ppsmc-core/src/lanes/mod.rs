@@ -17,7 +17,7 @@
 pub mod law;
 pub mod ppf;
 
-use core::ops::{Add, Div, Mul, Neg, Sub};
+use core::ops::{Add, Div, Mul, Neg, Not, Sub};
 
 /// The arithmetic the shared kernels need: `f64` and [`F64x`] implement it with the
 /// IEEE operations (element-wise for the lanes).
@@ -75,17 +75,17 @@ macro_rules! lane_binop {
             fn $f(self, o: Self) -> Self {
                 let mut r = self.0;
                 for (a, b) in r.iter_mut().zip(o.0) {
-                    *a = *a $op b;
+                    *a $op b;
                 }
                 F64x(r)
             }
         }
     };
 }
-lane_binop!(Add, add, +);
-lane_binop!(Sub, sub, -);
-lane_binop!(Mul, mul, *);
-lane_binop!(Div, div, /);
+lane_binop!(Add, add, +=);
+lane_binop!(Sub, sub, -=);
+lane_binop!(Mul, mul, *=);
+lane_binop!(Div, div, /=);
 
 impl<const N: usize> Neg for F64x<N> {
     type Output = Self;
@@ -200,6 +200,19 @@ impl<const N: usize> F64x<N> {
     lane_cmp!(eq, ==);
 }
 
+impl<const N: usize> Not for Mask<N> {
+    type Output = Self;
+    /// The lanes not set.
+    #[inline(always)]
+    fn not(self) -> Self {
+        let mut r = self.0;
+        for a in &mut r {
+            *a = !*a;
+        }
+        Mask(r)
+    }
+}
+
 impl<const N: usize> Mask<N> {
     /// Every lane set to `v`.
     #[inline(always)]
@@ -224,12 +237,12 @@ impl<const N: usize> Mask<N> {
         }
         Mask(r)
     }
-    /// The lanes not set.
+    /// `a` where `m` is set, `b` elsewhere.
     #[inline(always)]
-    pub fn not(self) -> Self {
-        let mut r = self.0;
-        for a in &mut r {
-            *a = !*a;
+    pub fn select(m: Self, a: Self, b: Self) -> Self {
+        let mut r = [0_u64; N];
+        for (((r, m), a), b) in r.iter_mut().zip(m.0).zip(a.0).zip(b.0) {
+            *r = (a & m) | (b & !m);
         }
         Mask(r)
     }

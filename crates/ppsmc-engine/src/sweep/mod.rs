@@ -141,6 +141,7 @@
 mod chunks;
 mod file;
 mod grid;
+pub mod lanes;
 mod load;
 mod merge;
 mod record;

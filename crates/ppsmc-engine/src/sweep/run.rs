@@ -287,6 +287,7 @@ fn run_chunks(
     resume: bool,
     progress: &dyn Progress,
 ) -> Result<Result<Saved, Interrupted>> {
+    let isa = super::lanes::isa_from_env()?;
     let shard = m.shard;
     let mut saved = Saved {
         resumed: 0,
@@ -316,17 +317,20 @@ fn run_chunks(
         let first = shard[0] + c * partial.chunk_runs() * shard[1];
         batch.clear();
         batch.extend((0..n).map(|j| first + j * shard[1]));
-        let res: Vec<Result<Record>> = pool.install(|| {
+        let res: Vec<Result<Vec<Record>>> = pool.install(|| {
             batch
-                .par_iter()
-                .map(|&i| {
-                    let r = sweep.run_one(i, None);
-                    progress.advance(1);
+                .par_chunks(super::lanes::LANES)
+                .map(|idx| {
+                    let r = sweep.run_group(idx, isa);
+                    progress.advance(idx.len() as u64);
                     r
                 })
                 .collect()
         });
-        let recs = res.into_iter().collect::<Result<Vec<Record>>>()?;
+        let mut recs = Vec::with_capacity(batch.len());
+        for r in res {
+            recs.extend(r?);
+        }
         partial.write(m, c, &recs)?;
         done += n;
     }
@@ -384,89 +388,9 @@ impl Sweep {
     /// Simulates run `i` alone (metrics only, or also into `trace`): the same record as
     /// in a whole sweep's `runs.csv`.
     pub fn run_one(&self, i: u64, trace: Option<&mut Trace>) -> Result<Record> {
-        let m = &self.manifest;
-        let g = i / m.runs_per_point;
-        let r = i % m.runs_per_point;
-        let p = self
-            .points
-            .get(g as usize)
-            .ok_or_else(|| Error::Failed(format!("run {i} is out of range")))?;
-        let super::verify::RunDraws {
-            x0,
-            dist,
-            seed,
-            params,
-        } = super::verify::draws(self, p, r);
-        if !p.scn.feasible(&x0) {
-            // Outside the envelope at t = 0: reported, not simulated (module docs).
-            let mut rec = Record::infeasible(i, g, r, seed, dist, x0);
-            rec.params = params.iter().map(|(_, v)| *v).collect();
-            return Ok(rec);
-        }
-        let drawn = if params.is_empty() {
-            None
-        } else {
-            Some(p.scn.plant_with(&params).map_err(|e| {
-                Error::Failed(format!(
-                    "building the plant with the drawn parameters of run {i}: {e}"
-                ))
-            })?)
-        };
-        let law = p
-            .scn
-            .law(&p.def.spec, x0)
-            .map_err(|e| Error::Failed(format!("building the controller for run {i}: {e}")))?;
-        let owned: Signal;
-        let signal = match &dist {
-            Some(d) => {
-                owned = d.signal(p.scn.sim.t_end);
-                &owned
-            }
-            None => &p.scn.disturbance,
-        };
-        let mut acc = MetricsAcc::new(p.def.spec.gain.eps);
-        let mut step = StepAcc::new(p.scn.ppf.rho_inf());
-        let stop = match (trace, &drawn) {
-            (Some(t), None) => p
-                .scn
-                .simulate(&law, signal, x0, &mut ((&mut acc, &mut step), t)),
-            (None, None) => p.scn.simulate(&law, signal, x0, &mut (&mut acc, &mut step)),
-            (Some(t), Some(pl)) => {
-                p.scn
-                    .simulate_deployed_on(pl, &law, signal, x0, &mut ((&mut acc, &mut step), t))
-            }
-            (None, Some(pl)) => {
-                p.scn
-                    .simulate_deployed_on(pl, &law, signal, x0, &mut (&mut acc, &mut step))
-            }
-        };
-        let mt = acc.finish();
-        let (stop, stop_t) = StopCode::of(&stop);
-        Ok(Record {
-            index: i,
-            grid: g,
-            mc: r,
-            seed,
-            dist,
-            x0,
-            j_u: mt.j_u,
-            j_peak: mt.j_peak,
-            j_viol: mt.j_viol,
-            iae: mt.iae,
-            ise: mt.ise,
-            peak_u: mt.peak_u,
-            reaching_time: mt.reaching_time,
-            chattering: mt.chattering,
-            saturated_fraction: mt.saturated_fraction,
-            violations: Some(mt.violation_intervals.len() as u64),
-            first_violation: mt.violation_intervals.first().map(|iv| iv[0]),
-            exited: Some(mt.exited),
-            left_envelope_at: mt.left_envelope_at,
-            time_outside: mt.time_outside,
-            step: step.finish(),
-            stop,
-            stop_t,
-            params: params.iter().map(|(_, v)| *v).collect(),
+        Ok(match self.prepare(i)? {
+            super::lanes::Prep::Done(r) => *r,
+            super::lanes::Prep::Ready(r) => r.simulate(trace),
         })
     }
 }

@@ -11,6 +11,7 @@
 //! which is sound once the feature is detected.
 #![allow(unsafe_code)]
 
+use super::record::{LaneRecorder, PerLane};
 use super::{Batch, run_batch};
 use crate::simulate::Stop;
 use crate::trace::Recorder;
@@ -108,30 +109,43 @@ pub fn simulate_lanes<const N: usize, R: Recorder>(
     batch: &Batch<N>,
     recs: &mut [R],
 ) -> [Stop; N] {
+    if isa == Isa::Scalar {
+        return batch.simulate_scalar(recs);
+    }
+    simulate_lanes_into(isa, batch, &mut PerLane(recs))
+}
+
+/// Runs the batch on path `isa` into a [`LaneRecorder`] (such as
+/// [`LaneMetrics`](super::LaneMetrics)); [`Isa::Scalar`] and an unsupported path take
+/// the baseline lanes.
+pub fn simulate_lanes_into<const N: usize, R: LaneRecorder<N>>(
+    isa: Isa,
+    batch: &Batch<N>,
+    rec: &mut R,
+) -> [Stop; N] {
     match isa {
-        Isa::Scalar => batch.simulate_scalar(recs),
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 if isa.supported() => {
             // SAFETY: the CPU has AVX2 (checked just above).
-            unsafe { run_avx2(batch, recs) }
+            unsafe { run_avx2(batch, rec) }
         }
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 if isa.supported() => {
             // SAFETY: the CPU has AVX-512F (checked just above).
-            unsafe { run_avx512(batch, recs) }
+            unsafe { run_avx512(batch, rec) }
         }
-        _ => run_batch(batch, recs),
+        _ => run_batch(batch, rec),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn run_avx2<const N: usize, R: Recorder>(batch: &Batch<N>, recs: &mut [R]) -> [Stop; N] {
-    run_batch(batch, recs)
+fn run_avx2<const N: usize, R: LaneRecorder<N>>(batch: &Batch<N>, rec: &mut R) -> [Stop; N] {
+    run_batch(batch, rec)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn run_avx512<const N: usize, R: Recorder>(batch: &Batch<N>, recs: &mut [R]) -> [Stop; N] {
-    run_batch(batch, recs)
+fn run_avx512<const N: usize, R: LaneRecorder<N>>(batch: &Batch<N>, rec: &mut R) -> [Stop; N] {
+    run_batch(batch, rec)
 }

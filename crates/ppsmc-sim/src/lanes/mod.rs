@@ -21,19 +21,22 @@
 //! [`dispatch`] picks the instruction set at run time.
 
 pub mod dispatch;
+pub mod record;
 
 use crate::disturbance::{Signal, Sine};
 use crate::plant::{OscillatorPlant, State};
-use crate::simulate::{Integrator, SimConfig, Stop, finite2, refused};
-use crate::trace::{Recorder, Row};
-use ppsmc_core::gain::Region;
-use ppsmc_core::lanes::law::{LaneKind, LaneLaw, LaneMeasurement, LaneOutput};
+use crate::simulate::{Integrator, SimConfig, Stop, finite2};
+use crate::trace::{Exit, Recorder};
+use core::ops::Not;
+use ppsmc_core::StepError;
+use ppsmc_core::lanes::law::{LaneKind, LaneLaw, LaneMeasurement};
 use ppsmc_core::lanes::ppf::LanePpf;
 use ppsmc_core::lanes::{F64x, Mask};
 use ppsmc_core::law::Law;
 use ppsmc_core::ppf::ExpPpf;
 
-pub use dispatch::{Isa, IsaError, simulate_lanes};
+pub use dispatch::{Isa, IsaError, simulate_lanes, simulate_lanes_into};
+pub use record::{LaneMetrics, LaneRecorder, LaneRows, LaneStep, PerLane};
 
 /// The disturbances lanes can run: a sine or a constant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -295,59 +298,32 @@ impl<const N: usize> Batch<N> {
     }
 }
 
-/// The row of lane l (as `simulate::row`).
-#[inline(always)]
-fn lane_row<const N: usize>(
-    t: f64,
-    x: &[F64x<N>; 2],
-    o: &LaneOutput<N>,
-    barrier: bool,
-    d: F64x<N>,
-    l: usize,
-) -> Row {
-    Row {
-        t,
-        e1: x[0].lane(l),
-        e2: x[1].lane(l),
-        u: o.u.lane(l),
-        u_unsat: o.u_unsat.lane(l),
-        s: o.s.lane(l),
-        xi: barrier.then(|| o.xi.lane(l)),
-        rho: o.rho.lane(l),
-        gain: o.gain.lane(l),
-        region: if o.inner.test(l) {
-            Region::Inner
-        } else {
-            Region::Outer
-        },
-        saturated: o.saturated.test(l),
-        d: d.lane(l),
-    }
-}
-
 /// The lanes' loop (the body every instruction-set copy inlines).
 #[inline(always)]
-pub(crate) fn run_batch<const N: usize, R: Recorder>(b: &Batch<N>, recs: &mut [R]) -> [Stop; N] {
+pub(crate) fn run_batch<const N: usize, R: LaneRecorder<N>>(
+    b: &Batch<N>,
+    rec: &mut R,
+) -> [Stop; N] {
     if b.cfg.integrator == Integrator::Rk4 {
-        run_loop::<N, true, R>(b, recs)
+        run_loop::<N, true, R>(b, rec)
     } else {
-        run_loop::<N, false, R>(b, recs)
+        run_loop::<N, false, R>(b, rec)
     }
 }
 
 #[inline(always)]
-fn run_loop<const N: usize, const RK4: bool, R: Recorder>(
+fn run_loop<const N: usize, const RK4: bool, R: LaneRecorder<N>>(
     b: &Batch<N>,
-    recs: &mut [R],
+    rec: &mut R,
 ) -> [Stop; N] {
     let n = b.cfg.steps();
     let dt = b.cfg.dt;
-    let live = b.live.min(recs.len());
+    let live = b.live.min(N);
     let mut stops = [Stop::Horizon; N];
     let mut active = Mask::<N>::splat(false);
     let mut x = [F64x::splat(0.0); 2];
-    for (l, rec) in recs.iter_mut().enumerate().take(live) {
-        rec.reserve(n + 1);
+    for l in 0..live {
+        rec.reserve(l, n + 1);
         let x0 = b.runs.get(l).map_or([0.0; 2], |r| r.x0);
         if finite2(&x0) {
             active.set(l, true);
@@ -374,17 +350,22 @@ fn run_loop<const N: usize, const RK4: bool, R: Recorder>(
         };
         let out = b.law.step(&mut ppf, &m);
         let stopped = out.fail.and(active);
-        for (l, rec) in recs.iter_mut().enumerate().take(live) {
-            if stopped.test(l) {
-                if let (Some(e), Some(s)) = (b.law.error(&m, &out, l), stops.get_mut(l)) {
-                    let xl = [x[0].lane(l), x[1].lane(l)];
-                    *s = refused(rec, e, t, xl, d.lane(l));
+        if stopped.any() {
+            for (l, s) in stops.iter_mut().enumerate().take(live) {
+                if let (true, Some(e)) = (stopped.test(l), b.law.error(&m, &out, l)) {
+                    *s = refused(rec, l, e, t, [x[0].lane(l), x[1].lane(l)], d.lane(l));
                 }
-            } else if active.test(l) {
-                rec.record(&lane_row(t, &x, &out, barrier, d, l));
             }
+            active = active.and(stopped.not());
         }
-        active = active.and(stopped.not());
+        let rows = LaneRows {
+            t,
+            x: &x,
+            out: &out,
+            has_xi: barrier,
+            d,
+        };
+        rec.record(&rows, active);
         if k == n {
             break;
         }
@@ -407,4 +388,23 @@ fn run_loop<const N: usize, const RK4: bool, R: Recorder>(
         k += 1;
     }
     stops
+}
+
+/// Ends lane l at t where the law refused the sample (as `simulate::refused`): the exit
+/// sample when the state was outside the envelope, then the stop.
+#[cold]
+fn refused<const N: usize, R: LaneRecorder<N>>(
+    rec: &mut R,
+    l: usize,
+    e: StepError,
+    t: f64,
+    x: State,
+    d: f64,
+) -> Stop {
+    if let StepError::OutsideEnvelope { rho, .. } = e {
+        rec.exit(l, &Exit { t, x, rho, d });
+    }
+    let stop = Stop::from_step(e, t);
+    rec.stopped(l, &stop);
+    stop
 }
