@@ -4,19 +4,22 @@
 # together as arrays) built with the system C compiler at -O3, timed side by side with
 # `ppsmc bench --json` in alternating rounds (medians), its metrics checked against
 # ppsmc's (crates/ppsmc-sim/examples/paper_runs.rs: the library loop `ppsmc bench`
-# times) within 1e-12 relative. Prints the table of ns per step and ppsmc's ratio to C.
+# times) within 1e-12 relative. Prints the table of ns per step and ppsmc's ratio to C,
+# with ppsmc's 8-lane path (per run, the instruction set PPSMC_ISA names or the widest)
+# against the batched C loop.
 #   bash bench/compare/run_c.sh [ROUNDS=5] [PPSMC_BINARY]
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
 rounds="${1:-5}"
 cd "$root"
+tgt="${CARGO_TARGET_DIR:-$root/target}"
 if [ -n "${2:-}" ]; then bin="$2"; else
   cargo build --quiet --release -p ppsmc
-  bin="$root/target/release/ppsmc"
+  bin="$tgt/release/ppsmc"
 fi
 cargo build --quiet --release -p ppsmc-sim --example paper_runs
-runs="$root/target/release/examples/paper_runs"
+runs="$tgt/release/examples/paper_runs"
 tmp="$(mktemp -d)"; trap 'rm -rf "$tmp"' EXIT
 cc="${CC:-cc}"
 "$cc" -O3 -ffp-contract=off -o "$tmp/paper_loop" "$here/c/paper_loop.c" -lm
@@ -36,14 +39,21 @@ keys = ["J_u", "J_peak", "J_viol", "IAE", "ISE", "peak_u", "chattering",
         "saturated_fraction", "reaching_time"]
 ok = True
 ppsmc = {}
+lanes = {}
+isa = "?"
 for r in range(1, rounds + 1):
     for c in json.load(open(f"{tmp}/ppsmc.{r}.json"))["cases"]:
         if c["threads"] == 1 and c["name"].endswith("/euler"):
-            ppsmc.setdefault(c["law"], []).append(c["ns_per_step"])
+            n = c.get("lanes", 1)
+            if n == 1:
+                ppsmc.setdefault(c["law"], []).append(c["ns_per_step"])
+            elif n == 8:
+                lanes.setdefault(c["law"], []).append(c["ns_per_step"])
+                isa = c.get("isa", "?")
 print(f"paper second-order scenario, Euler, f64, online metrics, 1 thread; medians of "
       f"{rounds} alternating rounds; C: {ccv}, -O3 -ffp-contract=off")
 print(f"{'law':16} {'ppsmc ns':>9} {'C scalar':>9} {'C batch/run':>12} {'ppsmc/C':>8} "
-      f"{'ppsmc/batch':>12}  metrics vs ppsmc (max rel diff)")
+      f"{'ppsmc/batch':>12} {'8 lanes ('+isa+')':>15} {'lanes/batch':>12}  metrics vs ppsmc (max rel diff)")
 for law in laws:
     ref = json.load(open(f"{tmp}/ref.{law}.json"))
     med = {}
@@ -61,10 +71,11 @@ for law in laws:
                 worst = max(worst, d)
         med[mode] = statistics.median(xs)
     p = statistics.median(ppsmc[law])
+    q = statistics.median(lanes[law]) if law in lanes else float("nan")
     if worst > 1e-12:
         ok = False
     print(f"{law:16} {p:9.1f} {med['scalar']:9.1f} {med['batch']:12.1f} "
-          f"{p / med['scalar']:7.2f}x {p / med['batch']:11.2f}x  {worst:.1e}")
+          f"{p / med['scalar']:7.2f}x {p / med['batch']:11.2f}x {q:15.2f} {q / med['batch']:11.2f}x  {worst:.1e}")
 if not ok:
     sys.exit("METRIC CHECK FAILED (C against ppsmc, 1e-12 relative)")
 print("metric check: the C loops agree with ppsmc within 1e-12 relative")
