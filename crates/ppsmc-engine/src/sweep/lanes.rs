@@ -18,8 +18,9 @@ use ppsmc_sim::lanes::{
 };
 use ppsmc_sim::prelude::*;
 
-/// Runs per lane batch (8 f64 lanes: two AVX2 registers, one AVX-512 register; the
-/// measured best of 4 and 8, docs/sweeps.md).
+/// Runs per lane batch (8 f64 lanes: two AVX2 registers, one AVX-512 register, so two
+/// independent chains per step on AVX2; `ppsmc bench` measures 4 and 8: 8 was as fast
+/// or faster per run for the paper laws, with the same instructions per run-step).
 pub const LANES: usize = 8;
 
 /// The instruction-set path of the sweeps: `PPSMC_ISA` if set (an unknown or

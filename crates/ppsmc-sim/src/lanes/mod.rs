@@ -16,7 +16,7 @@
 //! would need per-lane time and memo state (the lanes share t, the PPF memo's
 //! decisions and the disturbance grid's anchors); the sweeps that use lanes rarely stop
 //! early (the as-written and baseline laws are defined outside the envelope), so idle
-//! lanes cost little (measured in docs/sweeps.md's lanes section).
+//! lanes are rare (none of the 100,000 runs of `scale-100k.toml` stops early).
 //!
 //! [`dispatch`] picks the instruction set at run time.
 
