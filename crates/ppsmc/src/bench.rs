@@ -213,9 +213,13 @@ fn law_cases(b: &Bench, name: &str, batch: usize, effort: Effort, isa: Isa) -> V
     let mut cases = Vec::new();
     for (lanes, isa_name, f) in variants {
         let calls = batch.div_ceil(lanes);
-        let s1 = one_thread(f, calls, effort.repeats) / lanes as f64;
-        let sn =
-            all_threads(f, (2 * calls * threads).max(4 * threads), effort.repeats) / lanes as f64;
+        // `--quick` (a layout check, also in debug builds): one repeat of the lanes.
+        let (repeats, spread) = match (lanes, effort.target.is_zero()) {
+            (1, _) | (_, false) => (effort.repeats, (2 * calls * threads).max(4 * threads)),
+            _ => (1, threads),
+        };
+        let s1 = one_thread(f, calls, repeats) / lanes as f64;
+        let sn = all_threads(f, spread, repeats) / lanes as f64;
         for (t, s) in [(1, s1), (threads, sn)] {
             cases.push(Case {
                 name: name.to_string(),
