@@ -175,8 +175,13 @@ fn a_traced_lane_has_the_scalar_trace() {
             integrator: Integrator::Rk4,
         };
         let batch = Batch::<4>::new(&runs, &cfg).unwrap();
+        let isa = if Isa::Avx2.supported() {
+            Isa::Avx2
+        } else {
+            Isa::Sse2
+        };
         let mut lanes: Vec<Trace> = vec![Trace::default(); 4];
-        let stops = simulate_lanes(Isa::detect(), &batch, &mut lanes);
+        let stops = simulate_lanes(isa, &batch, &mut lanes);
         for (l, r) in runs.iter().enumerate() {
             let mut t = Trace::default();
             let stop = r.simulate_scalar(&cfg, &mut t);

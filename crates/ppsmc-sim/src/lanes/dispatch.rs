@@ -1,7 +1,8 @@
 //! Which instruction set steps the lanes, picked at run time: the release binary stays
 //! baseline x86-64 and the lane loop ([`run_batch`], `#[inline(always)]`) is compiled
 //! three times, for SSE2 (the baseline), AVX2 and AVX-512F, behind
-//! `#[target_feature]`; [`Isa::detect`] takes the widest this CPU has. `PPSMC_ISA`
+//! `#[target_feature]`; [`Isa::detect`] takes the widest this CPU has (in optimised
+//! builds). `PPSMC_ISA`
 //! (`scalar`, `sse2`, `avx2`, `avx512`) forces one (for tests and benchmarks;
 //! `scalar` runs each lane through the scalar loop). The copies differ only in the
 //! vector width LLVM uses: every operation is the same IEEE operation (no fused
@@ -67,8 +68,13 @@ impl Isa {
         }
     }
 
-    /// The widest lanes path this CPU runs.
+    /// The widest lanes path this CPU runs; in a build with debug assertions (the
+    /// unoptimised test builds, where the lanes' array loops run about 25 times slower
+    /// than the scalar loop) the scalar loop, unless `PPSMC_ISA` asks for lanes.
     pub fn detect() -> Isa {
+        if cfg!(debug_assertions) {
+            return Isa::Scalar;
+        }
         [Isa::Avx512, Isa::Avx2]
             .into_iter()
             .find(|i| i.supported())
