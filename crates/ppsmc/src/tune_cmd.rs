@@ -83,11 +83,14 @@ pub fn tuned_text(scn: &Scenario, o: &TuneOptions, res: &TuneOutcome) -> anyhow:
         );
     }
     let note = match &res.certificate {
+        Some(st) if st.certified && st.saturated => {
+            "# `ppsmc check` on this file certifies the envelope under the actuator limit, saturation included (saturated_envelope, exit 0)."
+        }
         Some(st) if st.certified => {
             "# `ppsmc check` on this file certifies the envelope under the actuator limit (tube bound U <= u_max, exit 0)."
         }
         Some(_) => {
-            "# `ppsmc check` on this file lists the theory's conditions; the tube bound on the command exceeds u_max, so the envelope at the actuator limit rests on simulation."
+            "# `ppsmc check` on this file lists the theory's conditions; neither the tube bound on the command (U <= u_max) nor the saturated loop's certificate holds, so the envelope at the actuator limit rests on simulation."
         }
         None => {
             "# `ppsmc check` on this file lists the theory's conditions; its command bound is conservative, so the envelope at the actuator limit rests on simulation."
