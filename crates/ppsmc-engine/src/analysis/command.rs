@@ -511,11 +511,20 @@ pub fn command_bound(
 
 /// The largest r in [0, cap] with ok(r), by bisection to `tol` (ok(0) assumed).
 fn bisect(ok: impl Fn(f64) -> bool, cap: f64, tol: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, cap);
     if ok(cap) {
-        lo = cap;
+        return cap;
     }
-    while hi - lo > tol && lo < cap {
+    bisect_in(ok, 0.0, cap, |lo, hi| hi - lo <= tol)
+}
+
+/// Bisection of [lo, hi] with ok(lo) and not ok(hi) until `done(lo, hi)`: the last lo.
+pub(super) fn bisect_in(
+    ok: impl Fn(f64) -> bool,
+    mut lo: f64,
+    mut hi: f64,
+    done: impl Fn(f64, f64) -> bool,
+) -> f64 {
+    while !done(lo, hi) {
         let m = 0.5 * (lo + hi);
         if ok(m) {
             lo = m;
@@ -554,18 +563,21 @@ pub fn certified_set(scn: &Scenario, d: &Design, x0: [f64; 2], u_max: f64) -> Op
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::analysis::{Probe, certificate_with_tube};
     use crate::scenario::{self, Scenario};
 
     /// The certified scenario's text with `from` replaced by `to`.
     fn variant(edits: &[(&str, &str)]) -> Scenario {
-        let mut text = std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../scenarios/paper-second-order-certified.toml"
-        ))
-        .unwrap();
+        variant_of("paper-second-order-certified.toml", edits)
+    }
+
+    /// The shipped scenario `scenarios/FILE` with each `from` replaced by `to` (each must
+    /// occur).
+    pub(in crate::analysis) fn variant_of(file: &str, edits: &[(&str, &str)]) -> Scenario {
+        let path = format!("{}/../../scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
+        let mut text = std::fs::read_to_string(path).unwrap();
         for (from, to) in edits {
             assert!(text.contains(from), "{from}");
             text = text.replace(from, to);

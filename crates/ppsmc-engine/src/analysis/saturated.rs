@@ -215,7 +215,7 @@ pub fn saturated_set(scn: &Scenario, d: &Design, x0: [f64; 2], u_max: f64) -> Op
 fn grow_then_bisect(ok: impl Fn(f64) -> bool, cap: f64, first: f64) -> f64 {
     let mut lo = 0.0;
     let mut r = first.min(cap);
-    let mut hi = loop {
+    let hi = loop {
         if !ok(r) {
             break r;
         }
@@ -225,15 +225,7 @@ fn grow_then_bisect(ok: impl Fn(f64) -> bool, cap: f64, first: f64) -> f64 {
         }
         r = (2.0 * r).min(cap);
     };
-    while hi - lo > 0.05 * hi {
-        let m = 0.5 * (lo + hi);
-        if ok(m) {
-            lo = m;
-        } else {
-            hi = m;
-        }
-    }
-    lo
+    super::command::bisect_in(ok, lo, hi, |lo, hi| hi - lo <= 0.05 * hi)
 }
 
 #[cfg(test)]

@@ -9,16 +9,10 @@ const SINE: &str = "kind = \"sine\"\namplitude = 0.25\nomega = 10.0\nphase = 0.0
 
 /// The tube-certified example with `edits` applied.
 fn variant(edits: &[(&str, &str)]) -> Scenario {
-    let mut text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/examples/paper-second-order-tube-certified.toml"
-    ))
-    .unwrap();
-    for (from, to) in edits {
-        assert!(text.contains(from), "{from}");
-        text = text.replace(from, to);
-    }
-    Scenario::from_text(&text, "variant.toml").unwrap()
+    crate::analysis::command::tests::variant_of(
+        "examples/paper-second-order-tube-certified.toml",
+        edits,
+    )
 }
 
 fn design(scn: &Scenario) -> Design {
