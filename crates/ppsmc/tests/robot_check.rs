@@ -19,12 +19,7 @@ fn check_json_names_the_failing_conditions_with_numbers() {
         .arg(robot("two-link-regulation"))
         .output()
         .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::exited(&o, 1);
     let text = String::from_utf8(o.stdout).unwrap();
     assert!(!text.contains("NaN") && !text.contains("Infinity"));
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -83,12 +78,7 @@ fn tune_writes_a_file_that_check_passes_and_run_accepts() {
         .arg(dir.path().join("run"))
         .output()
         .unwrap();
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+    common::exited(&r, 0);
 }
 
 #[test]
@@ -108,12 +98,7 @@ fn falsify_writes_a_worst_case_that_run_reproduces() {
         .arg(robot("two-link-payload"))
         .output()
         .unwrap();
-    assert_eq!(
-        o.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::exited(&o, 1);
     let rep: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("falsify.json")).unwrap()).unwrap();
     assert_eq!(rep["worst"]["left_envelope"], true);
@@ -126,12 +111,7 @@ fn falsify_writes_a_worst_case_that_run_reproduces() {
         .arg(&run)
         .output()
         .unwrap();
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+    common::exited(&r, 0);
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("metrics.json")).unwrap()).unwrap();
     let joints = &m["runs"]["baseline"]["joints"];

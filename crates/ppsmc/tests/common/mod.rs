@@ -39,9 +39,14 @@ macro_rules! paper_ppf_controller {
 
 /// Asserts that a command exited 0, showing its stderr otherwise.
 pub fn succeeded(o: &std::process::Output) {
+    exited(o, 0);
+}
+
+/// Asserts that a command exited with `code`, showing its stderr otherwise.
+pub fn exited(o: &std::process::Output, code: i32) {
     assert_eq!(
         o.status.code(),
-        Some(0),
+        Some(code),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
