@@ -102,7 +102,7 @@ impl<T: Real> DifferentiatorConfig<T> {
             // k_0 L^(1/3) |e|^(2/3), k_1 L^(2/3) |e|^(1/3), k_2 L.
             DiffOrder::Second => {
                 let third = T::one() / T::lit(3.0);
-                let l13 = l.powf(third);
+                let l13 = l.pow_kernel(third);
                 (
                     [l0 * l13, l1 * l0.sqrt() * l13 * l13, l2 * l],
                     [T::lit(2.0) * third, third, T::zero()],
@@ -158,7 +158,7 @@ fn spow<T: Real>(e: T, p: T) -> T {
     } else if p == T::zero() {
         e.signum()
     } else {
-        e.abs().powf(p) * e.signum()
+        e.abs().pow_kernel(p) * e.signum()
     }
 }
 
@@ -229,7 +229,7 @@ impl<T: Real> HighGainObserver<T> {
         // exp(A h) = e^{-wh} (I + (A + wI) h); A + wI = [[-w, 1], [-w^2, w]].
         let w = T::one() / eps;
         let h = tau;
-        let ex = (-w * h).exp();
+        let ex = (-w * h).exp_kernel();
         let phi = [
             [ex * (T::one() - w * h), ex * h],
             [-ex * w * w * h, ex * (T::one() + w * h)],

@@ -138,10 +138,15 @@ impl<T: Real> HybridGain<T> {
         let k = |d: f64| gauss_scale / T::lit(d);
         Ok(Self {
             cfg: c,
-            eps0_pow_gamma: c.eps0.powf(c.gamma),
+            eps0_pow_gamma: c.eps0.pow_kernel(c.gamma),
             gauss_scale,
             gauss_poly: [gauss_scale, k(2.0), k(8.0), k(48.0), k(384.0)],
         })
+    }
+
+    /// eps0^gamma (the outer law's constant).
+    pub(crate) fn eps0_pow_gamma(&self) -> T {
+        self.eps0_pow_gamma
     }
 
     /// The Taylor coefficients of the Gaussian inner law (see [`HybridGain::inner`]).
@@ -157,7 +162,7 @@ impl<T: Real> HybridGain<T> {
     /// G_out(r) = k0 + k1 r^gamma / (eps0^gamma + r^gamma), r = |z|.
     #[inline]
     pub fn outer(&self, r: T) -> T {
-        let rg = r.abs().powf(self.cfg.gamma);
+        let rg = r.abs().pow_kernel(self.cfg.gamma);
         self.cfg.k0 + self.cfg.k1 * rg / (self.eps0_pow_gamma + rg)
     }
 
@@ -166,7 +171,7 @@ impl<T: Real> HybridGain<T> {
     pub fn inner(&self, r: T) -> T {
         let r = r.abs();
         match self.cfg.inner {
-            InnerLaw::MixedPower { a, b, alpha } => a * r.powf(self.cfg.gamma) + b * r.powf(alpha),
+            InnerLaw::MixedPower { a, b, alpha } => a * r.pow_kernel(self.cfg.gamma) + b * r.pow_kernel(alpha),
             InnerLaw::Gaussian { .. } => self.gaussian(r * r),
         }
     }
@@ -183,17 +188,24 @@ impl<T: Real> HybridGain<T> {
             let z2 = z * z;
             (c0 - c1 * z) + z2 * ((c2 - c3 * z) + c4 * z2)
         } else {
-            self.gauss_scale * (-(z / T::lit(2.0))).exp()
+            self.gauss_scale * (-(z / T::lit(2.0))).exp_kernel()
         }
     }
 
+    /// [`HybridGain::outer`] out of line: the loop's steps are mostly in the tube, so
+    /// the power's kernel stays out of the hot code (and its registers).
+    #[inline(never)]
+    fn outer_call(&self, r: T) -> T {
+        self.outer(r)
+    }
+
     /// G_hyb(z): the outer law for |z| > eps, the inner law for |z| <= eps.
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, z: T) -> GainEval<T> {
         let r = z.abs();
         if r > self.cfg.eps {
             GainEval {
-                gain: self.outer(r),
+                gain: self.outer_call(r),
                 region: Region::Outer,
             }
         } else {

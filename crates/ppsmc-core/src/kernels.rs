@@ -1,7 +1,8 @@
-//! f64 kernels of the functions on the barrier law's path: the inverse error functions
-//! (the rational approximations of Boost, as statrs 0.19 has them, evaluated in
-//! Estrin's form) and the exponential (range reduction by ln 2 and a degree-13 Taylor
-//! polynomial in Estrin's form). Estrin's form evaluates the same polynomial as
+//! f64 kernels of the functions on the laws' path: the inverse error functions (the
+//! rational approximations of Boost, as statrs 0.19 has them, evaluated in Estrin's
+//! form), the exponential (range reduction by ln 2 and a degree-13 Taylor polynomial in
+//! Estrin's form), the logarithm (fdlibm's reduction and polynomial) and the power
+//! e^(y ln x) of the gains. Estrin's form evaluates the same polynomial as
 //! Horner's rule with about half the dependent operations (log2 of the degree levels of
 //! independent products), which is what the simulation loop waits for: the loop is
 //! bound by the chain e1 -> xi -> chi -> u -> e1, not by the number of operations.
@@ -9,16 +10,20 @@
 //! (tests/transform.rs bounds the margin form near the boundary in ulps).
 //!
 //! No branches beyond the range selection of the rational approximations, no tables,
-//! no calls: the compiler keeps the loop's values in registers around them. The
-//! logarithm, square root and far exponential are `num_traits::Float`'s (the standard
-//! library's with the `std` feature, `libm` without), as statrs calls them.
+//! no calls: the compiler keeps the loop's values in registers around them. Every
+//! kernel is written once over [`Arith`], so the SIMD lanes run the scalar code's
+//! operations in its order and give its bits. Nothing here calls the system's math
+//! library: the rare arguments outside a kernel's range (overflow, subnormals, zero)
+//! go to the `libm` crate (pure Rust), and the square root is IEEE's. The system
+//! library picks its code by CPU features at run time (FMA or not), so its last bits
+//! can differ between machines; these cannot, and sharded sweeps merged from
+//! different CPUs stay byte-identical.
 
 // The coefficients are Boost's, digit for digit (as statrs has them).
 #![allow(clippy::excessive_precision, clippy::unreadable_literal)]
 
 use crate::lanes::{Arith, F64x, SHIFT};
 use core::ops::Not;
-use num_traits::Float;
 
 /// The polynomial c[0] + c[1] z + ... + c[N-1] z^(N-1) in Estrin's form: pairs
 /// (c[2i] + c[2i+1] z), combined with z^2, z^4 and z^8 (written out for the sizes the
@@ -73,44 +78,103 @@ pub(crate) fn erf_inv_central<A: Arith>(p: A) -> A {
     g * y + g * r
 }
 
-/// Boost's erf_inv_impl(p, q, s) (statrs 0.19): erfinv of p = 1 - q, times s.
+/// Boost's erf_inv_impl(p, q, s) (statrs 0.19): erfinv of p = 1 - q, times s. The
+/// logarithms are the crate's [`ln`] (statrs calls the library's), so every CPU and
+/// every lane gives the same bits.
 #[inline(always)]
 pub(crate) fn erf_inv_impl(p: f64, q: f64, s: f64) -> f64 {
     let result = if p <= 0.5 {
         erf_inv_central(p)
     } else if q >= 0.25 {
-        let y = 2.249481201171875;
-        let g = Float::sqrt(-2.0 * Float::ln(q));
-        let xs = q - 0.25;
-        let r = estrin(xs, &BN) / estrin(xs, &BD);
-        g / (y + r)
+        erf_inv_mid(q, ln(q))
     } else {
         tail(q)
     };
     s * result
 }
 
+/// The range p > 1/2, q >= 1/4 of [`erf_inv_impl`] given ln q.
+#[inline(always)]
+pub(crate) fn erf_inv_mid<A: Arith>(q: A, ln_q: A) -> A {
+    let g = (A::splat(-2.0) * ln_q).sqrt();
+    let xs = q - A::splat(0.25);
+    let r = estrin(xs, &BN) / estrin(xs, &BD);
+    g / (A::splat(2.249481201171875) + r)
+}
+
+/// One range of the tail: y x + R(x - x0) x, R = N / D.
+#[inline(always)]
+fn tail_range<A: Arith, const P: usize, const Q: usize>(
+    x: A,
+    x0: f64,
+    y: f64,
+    n: &[f64; P],
+    d: &[f64; Q],
+) -> A {
+    let xs = x - A::splat(x0);
+    let r = estrin(xs, n) / estrin(xs, d);
+    A::splat(y) * x + r * x
+}
+
+/// The upper ends of the tail's five ranges of x = sqrt(-ln q) (the last open).
+const TAIL_UPPER: [f64; 5] = [3.0, 6.0, 18.0, 44.0, f64::INFINITY];
+
+/// Range `j` of the tail at x: y x + R(x - x0) x with that range's x0, y and R (the
+/// tail's coefficients by index, for f64 and lanes).
+#[inline(always)]
+fn tail_at<A: Arith>(j: usize, x: A) -> A {
+    match j {
+        0 => tail_range(x, 1.125, 0.807220458984375, &CN, &CD),
+        1 => tail_range(x, 3.0, 0.93995571136474609375, &DN, &DD),
+        2 => tail_range(x, 6.0, 0.98362827301025390625, &EN, &ED),
+        3 => tail_range(x, 18.0, 0.99714565277099609375, &FN, &FD),
+        _ => tail_range(x, 44.0, 0.99941349029541015625, &GN, &GD),
+    }
+}
+
 /// The tail q < 1/4 of [`erf_inv_impl`] (the margin form near the envelope's boundary).
 #[inline(never)]
 fn tail(q: f64) -> f64 {
-    let x = Float::sqrt(-Float::ln(q));
-    let (y, r) = if x < 3.0 {
-        let xs = x - 1.125;
-        (0.807220458984375, estrin(xs, &CN) / estrin(xs, &CD))
-    } else if x < 6.0 {
-        let xs = x - 3.0;
-        (0.93995571136474609375, estrin(xs, &DN) / estrin(xs, &DD))
-    } else if x < 18.0 {
-        let xs = x - 6.0;
-        (0.98362827301025390625, estrin(xs, &EN) / estrin(xs, &ED))
-    } else if x < 44.0 {
-        let xs = x - 18.0;
-        (0.99714565277099609375, estrin(xs, &FN) / estrin(xs, &FD))
-    } else {
-        let xs = x - 44.0;
-        (0.99941349029541015625, estrin(xs, &GN) / estrin(xs, &GD))
-    };
-    y * x + r * x
+    let x = Arith::sqrt(-ln(q));
+    let j = TAIL_UPPER.iter().position(|u| x < *u).unwrap_or(4);
+    tail_at(j, x)
+}
+
+/// [`erf_inv_impl`]'s two outer ranges for the lanes in `far` (p > 1/2), given
+/// ln q per lane: the middle range and the tail's ranges evaluated in lanes for the
+/// ranges some lane needs, each lane taking its own (the scalar code's operations).
+#[inline(always)]
+pub(crate) fn erf_inv_far_lanes<const N: usize>(
+    q: F64x<N>,
+    far: crate::lanes::Mask<N>,
+    mut mag: F64x<N>,
+) -> F64x<N> {
+    let quarter = F64x::splat(0.25);
+    let mid = far.and(q.ge(quarter));
+    let tail = far.and(mid.not());
+    let ln_q = ln_lanes(F64x::select(far, q, quarter));
+    if mid.any() {
+        mag = F64x::select(mid, erf_inv_mid(q, ln_q), mag);
+    }
+    if tail.any() {
+        let x = Arith::sqrt(-ln_q);
+        // Range j takes the tail lanes below TAIL_UPPER[j] not taken by a lower range
+        // (the scalar code's chain of tests).
+        let mut taken = crate::lanes::Mask::splat(false);
+        for (j, upper) in TAIL_UPPER.iter().enumerate() {
+            let below = if j + 1 < TAIL_UPPER.len() {
+                x.lt(F64x::splat(*upper))
+            } else {
+                crate::lanes::Mask::splat(true)
+            };
+            let here = tail.and(taken.not()).and(below);
+            if here.any() {
+                mag = F64x::select(here, tail_at(j, x), mag);
+            }
+            taken = taken.or(here);
+        }
+    }
+    mag
 }
 
 /// The inverse error function on (-1, 1) (+-inf at +-1 and beyond, NaN for NaN).
@@ -215,7 +279,116 @@ pub(crate) fn exp_lanes<const N: usize>(x: F64x<N>) -> F64x<N> {
 #[cold]
 #[inline(never)]
 fn exp_far(x: f64) -> f64 {
-    Float::exp(x)
+    libm::exp(x)
+}
+
+/// fdlibm's `log` polynomial (Lg1..Lg7 of e_log.c): ln(1 + f) = 2 atanh(s),
+/// s = f / (2 + f), with R(z) = z (Lg1 + Lg2 z + ... + Lg7 z^6), z = s^2, within
+/// 2^-58.45 of 2 atanh(s) - 2 s on the reduced range.
+const LOG_LG: [f64; 7] = [
+    6.666666666666735130e-01,
+    3.999999999940941908e-01,
+    2.857142874366239149e-01,
+    2.222219843214978396e-01,
+    1.818357216161805012e-01,
+    1.531383769920937332e-01,
+    1.479819860511658591e-01,
+];
+
+/// ln x for a positive normal finite x (no test), for f64 and lanes alike: fdlibm's
+/// reduction x = 2^k (1 + f), 1 + f in [sqrt(2)/2, sqrt(2)), and its final sum (the
+/// exact k ln2_hi last), R(z) in Estrin's form. Within about an ulp of the correctly
+/// rounded ln (tests/kernels.rs).
+#[inline(always)]
+pub(crate) fn ln_near<A: Arith>(x: A) -> A {
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    let c = A::splat;
+    let (k, f) = A::log_split(x);
+    let s = f / (c(2.0) + f);
+    let z = s * s;
+    let r = z * estrin(z, &LOG_LG);
+    let hfsq = c(0.5) * f * f;
+    k * c(LN2_HI) - ((hfsq - (s * (hfsq + r) + k * c(LN2_LO))) - f)
+}
+
+/// ln x in f64: [`ln_near`] for positive normal x, libm's `log` (pure Rust, the same
+/// on every CPU) for 0, subnormals, negatives, infinities and NaN.
+#[inline(always)]
+pub(crate) fn ln(x: f64) -> f64 {
+    if x >= f64::MIN_POSITIVE && x < f64::INFINITY {
+        ln_near(x)
+    } else {
+        ln_far(x)
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn ln_far(x: f64) -> f64 {
+    libm::log(x)
+}
+
+/// [`ln`] for N lanes (the rare lanes outside the normal range one call each).
+#[inline(always)]
+pub(crate) fn ln_lanes<const N: usize>(x: F64x<N>) -> F64x<N> {
+    let near = x
+        .ge(F64x::splat(f64::MIN_POSITIVE))
+        .and(x.lt(F64x::splat(f64::INFINITY)));
+    let mut y = ln_near(F64x::select(near, x, F64x::splat(1.0)));
+    let far = near.not();
+    if far.any() {
+        for l in 0..N {
+            if far.test(l) {
+                y.set(l, ln_far(x.lane(l)));
+            }
+        }
+    }
+    y
+}
+
+/// x^y in f64 for the laws' gains: e^(y ln x) by [`ln_near`] and [`exp_near`] for a
+/// positive normal x with |y ln x| < 708, libm's `pow` otherwise (0, subnormals,
+/// negatives, non-finite values, overflow). The relative error is that of e^t at
+/// t = y ln x carrying ln's rounding: within 2 + |y ln x| ulps (tests/kernels.rs
+/// bounds it against the library's pow; for the gains, |t| < 10 or so, under 3e-15
+/// relative); the same bits on every CPU and in every lane.
+#[inline(always)]
+pub(crate) fn pow(x: f64, y: f64) -> f64 {
+    if x >= f64::MIN_POSITIVE && x < f64::INFINITY {
+        let t = y * ln_near(x);
+        if t.abs() < 708.0 {
+            return exp_near(t);
+        }
+    }
+    pow_far(x, y)
+}
+
+#[cold]
+#[inline(never)]
+fn pow_far(x: f64, y: f64) -> f64 {
+    libm::pow(x, y)
+}
+
+/// [`pow`] for N lanes (each lane its own x and y; the rare far lanes one call each).
+#[inline(always)]
+pub(crate) fn pow_lanes<const N: usize>(x: F64x<N>, y: F64x<N>) -> F64x<N> {
+    let one = F64x::splat(1.0);
+    let normal = x
+        .ge(F64x::splat(f64::MIN_POSITIVE))
+        .and(x.lt(F64x::splat(f64::INFINITY)));
+    let t = y * ln_near(F64x::select(normal, x, one));
+    let near = normal.and(t.abs().lt(F64x::splat(708.0)));
+    let mut r = exp_near(F64x::select(near, t, F64x::splat(0.0)));
+    let far = near.not();
+    if far.any() {
+        for l in 0..N {
+            if far.test(l) {
+                r.set(l, pow_far(x.lane(l), y.lane(l)));
+            }
+        }
+    }
+    r
 }
 
 const AN: [f64; 8] = [

@@ -68,7 +68,7 @@ impl<T: Real> ExpPpf<T> {
     /// w(t) = (rho0 - rho_inf) e^{-lambda t}.
     #[inline]
     fn w(&self, t: T) -> T {
-        (self.rho0 - self.rho_inf) * (-self.lambda * t).exp()
+        (self.rho0 - self.rho_inf) * (-self.lambda * t).exp_kernel()
     }
 }
 
@@ -145,11 +145,11 @@ impl<T: Real> ExpPpf<T> {
 impl<T: Real> PerformanceFunction<T> for ExpPpf<T> {
     #[inline]
     fn rho(&self, t: T) -> T {
-        (self.rho0 - self.rho_inf) * (-self.lambda * t).exp() + self.rho_inf
+        (self.rho0 - self.rho_inf) * (-self.lambda * t).exp_kernel() + self.rho_inf
     }
     #[inline]
     fn rho_dot(&self, t: T) -> T {
-        -self.lambda * (self.rho0 - self.rho_inf) * (-self.lambda * t).exp()
+        -self.lambda * (self.rho0 - self.rho_inf) * (-self.lambda * t).exp_kernel()
     }
     /// lambda (rho0 - rho_inf), attained at t = 0.
     fn sup_neg_rho_dot(&self) -> T {
@@ -195,7 +195,7 @@ impl<T: Real> ExpPpf<T> {
         if memo.has_prev && h_now > T::zero() && h_now.is_finite() {
             if !(memo.has_step && memo.same_step(h_now, t)) {
                 memo.h = h_now;
-                memo.q = (-self.lambda * h_now).exp();
+                memo.q = (-self.lambda * h_now).exp_kernel();
                 memo.has_step = true;
             }
         } else {

@@ -8,7 +8,7 @@ use num_traits::{Float, FloatConst};
 ///
 /// The special functions come from `libm` (erf, erfc) and the crate's f64 kernels (the
 /// inverse error functions: statrs' rational approximations in Estrin's form, evaluated
-/// in `f64` and rounded for `f32`).
+/// in `f64` and rounded for `f32`; the power and logarithm of the gains and of erfinv).
 pub trait Real: Float + FloatConst + Debug + Display + Default + Send + Sync + 'static {
     /// Converts an `f64` constant (rounded to nearest for `f32`).
     fn lit(x: f64) -> Self;
@@ -22,6 +22,19 @@ pub trait Real: Float + FloatConst + Debug + Display + Default + Send + Sync + '
     fn erf_inv(self) -> Self;
     /// The inverse complementary error function on (0, 2).
     fn erfc_inv(self) -> Self;
+    /// self^y as the laws compute it: in `f64` the crate's kernel (e^(y ln x), inline,
+    /// the same bits on every CPU and in every SIMD lane; within a few ulps of the
+    /// correctly rounded power), in `f32` libm's `powf`.
+    fn pow_kernel(self, y: Self) -> Self;
+    /// ln(self) as the kernels compute it: in `f64` fdlibm's algorithm inline (within
+    /// about an ulp; the same bits on every CPU and lane), in `f32` libm's `logf`.
+    fn ln_kernel(self) -> Self;
+    /// e^self as the laws compute it: in `f64` the crate's inline kernel (within 2 ulps;
+    /// the same bits on every CPU and lane), in `f32` libm's `expf`.
+    fn exp_kernel(self) -> Self;
+    /// tanh(self) from `libm` (pure Rust: the same bits on every CPU, unlike the
+    /// system library's, which picks code by CPU features at run time).
+    fn tanh_kernel(self) -> Self;
 }
 
 impl Real for f64 {
@@ -49,6 +62,22 @@ impl Real for f64 {
     fn erfc_inv(self) -> Self {
         crate::kernels::erfc_inv(self)
     }
+    #[inline(always)]
+    fn pow_kernel(self, y: Self) -> Self {
+        crate::kernels::pow(self, y)
+    }
+    #[inline(always)]
+    fn ln_kernel(self) -> Self {
+        crate::kernels::ln(self)
+    }
+    #[inline(always)]
+    fn exp_kernel(self) -> Self {
+        crate::kernels::exp(self)
+    }
+    #[inline]
+    fn tanh_kernel(self) -> Self {
+        libm::tanh(self)
+    }
 }
 
 impl Real for f32 {
@@ -75,5 +104,21 @@ impl Real for f32 {
     #[inline]
     fn erfc_inv(self) -> Self {
         crate::kernels::erfc_inv(f64::from(self)) as f32
+    }
+    #[inline]
+    fn pow_kernel(self, y: Self) -> Self {
+        libm::powf(self, y)
+    }
+    #[inline]
+    fn ln_kernel(self) -> Self {
+        libm::logf(self)
+    }
+    #[inline]
+    fn exp_kernel(self) -> Self {
+        libm::expf(self)
+    }
+    #[inline]
+    fn tanh_kernel(self) -> Self {
+        libm::tanhf(self)
     }
 }

@@ -59,7 +59,7 @@ impl<T: Real> SignFn<T> {
             }
             SignFn::Smooth { delta } => s / (s.abs() + delta),
             SignFn::Saturation { delta } => (s / delta).max(-T::one()).min(T::one()),
-            SignFn::Tanh { delta } => (s / delta).tanh(),
+            SignFn::Tanh { delta } => (s / delta).tanh_kernel(),
         }
     }
 }

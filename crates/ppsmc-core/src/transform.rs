@@ -77,7 +77,7 @@ pub fn psi<T: Real>(xi: T) -> T {
 /// Psi'(xi) = (2 / sqrt(pi)) e^{-xi^2}.
 #[inline]
 pub fn psi_prime<T: Real>(xi: T) -> T {
-    T::FRAC_2_SQRT_PI() * (-xi * xi).exp()
+    T::FRAC_2_SQRT_PI() * (-xi * xi).exp_kernel()
 }
 
 /// chi(t, xi) = 1 / (rho Psi'(xi)) = (sqrt(pi) / 2) e^{xi^2} / rho (`eq: chi defined`).
@@ -103,21 +103,17 @@ pub(crate) fn exp_sq<T: Real>(xi: T) -> T {
 }
 
 /// e^x: in f64 the crate's inline kernel (no call on the barrier law's path; within an
-/// ulp or so of `exp`), in f32 the library's.
+/// ulp or so of `exp`), in f32 libm's ([`Real::exp_kernel`]).
 #[inline(always)]
 fn exp<T: Real>(x: T) -> T {
-    if T::epsilon() < T::lit(1e-10) {
-        T::lit(crate::kernels::exp(x.to_f64_exact()))
-    } else {
-        x.exp()
-    }
+    x.exp_kernel()
 }
 
 /// 1 / chi = (2 / sqrt(pi)) rho e^{-xi^2}, computed directly so it never overflows
 /// (it underflows to 0 far outside any reachable xi).
 #[inline]
 pub fn inv_chi<T: Real>(xi: T, rho: T) -> T {
-    T::FRAC_2_SQRT_PI() * rho * (-xi * xi).exp()
+    T::FRAC_2_SQRT_PI() * rho * (-xi * xi).exp_kernel()
 }
 
 /// The scaled disturbance bound dbar_xi(xi0) = (sqrt(pi)/2) e^{xi0^2} d_max / rho_inf

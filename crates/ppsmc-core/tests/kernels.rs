@@ -121,3 +121,69 @@ fn gaussian_inner_gain_agrees_with_exp_within_2_ulps() {
         }
     }
 }
+
+/// Positive points from 1e-300 to 1e300 (geometric, irregular ratio) and dense near 1,
+/// plus subnormals (the kernels' far path).
+fn positive_grid() -> Vec<f64> {
+    let mut v = Vec::new();
+    let mut x = 1e-300;
+    while x < 1e300 {
+        v.push(x);
+        x *= 1.000_731;
+    }
+    v.extend((1..40_000).map(|k| 0.75 + k as f64 / 80_000.0));
+    v.extend([5e-324, 1e-310, f64::MIN_POSITIVE, 1.0, 2.0, 0.5, f64::MAX]);
+    v
+}
+
+/// ln by fdlibm's algorithm in Estrin's form, against the standard library's within an
+/// ulp (and its special values: 0, negatives, infinity, NaN).
+#[test]
+fn ln_kernel_agrees_with_std_within_1_ulp() {
+    let mut worst = 0.0_f64;
+    for x in positive_grid() {
+        let (a, b) = (x.ln_kernel(), x.ln());
+        if a == b {
+            continue;
+        }
+        let e = ulps(a, b);
+        assert!(e <= 1.0, "ln({x}) = {a}, std {b}: {e} ulps");
+        worst = worst.max(e);
+    }
+    println!("ln: worst {worst} ulps from std");
+    assert_eq!(1.0_f64.ln_kernel(), 0.0);
+    assert_eq!(0.0_f64.ln_kernel(), f64::NEG_INFINITY);
+    assert_eq!(f64::INFINITY.ln_kernel(), f64::INFINITY);
+    assert!((-1.0_f64).ln_kernel().is_nan());
+    assert!(f64::NAN.ln_kernel().is_nan());
+}
+
+/// x^y = e^(y ln x) against the standard library's correctly rounded-in-practice
+/// powf: within 2 + |y ln x| ulps (the exponential's own 1.5 or so, and e^t turns the
+/// absolute error of t = y ln x, its rounding and y times ln's, up to about
+/// 1.5 |t| 2^-53, into that relative error), over the gains' exponents
+/// (gamma, alpha in [0.05, 3]) and bases from 1e-12 to 1e6; exact where it must be.
+#[test]
+fn pow_kernel_agrees_with_std_within_its_bound() {
+    let mut worst = 0.0_f64;
+    let mut worst_scaled = 0.0_f64;
+    for k in 0..60 {
+        let y = 0.05 + k as f64 * (2.95 / 59.0);
+        let mut x = 1e-12;
+        while x < 1e6 {
+            let (a, b) = (x.pow_kernel(y), x.powf(y));
+            let bound = 2.0 + (y * x.ln()).abs();
+            let e = ulps(a, b);
+            assert!(e <= bound, "{x}^{y} = {a}, std {b}: {e} ulps > {bound}");
+            worst = worst.max(e);
+            worst_scaled = worst_scaled.max(e / bound);
+            x *= 1.003_17;
+        }
+    }
+    println!("pow: worst {worst} ulps from std, {worst_scaled} of the bound");
+    assert_eq!(1.0_f64.pow_kernel(0.7), 1.0);
+    assert_eq!(0.0_f64.pow_kernel(0.7), 0.0);
+    assert_eq!(4.0_f64.pow_kernel(0.5), 2.0);
+    assert_eq!(f64::INFINITY.pow_kernel(0.7), f64::INFINITY);
+    assert_eq!(1e-320_f64.pow_kernel(1.0), 1e-320);
+}

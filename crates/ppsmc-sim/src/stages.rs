@@ -66,7 +66,7 @@ impl Reference for RefSignal {
                 phase,
                 offset,
             } => {
-                let (s, c) = (omega * t + phase).sin_cos();
+                let (s, c) = libm::sincos(omega * t + phase);
                 [
                     offset + amplitude * s,
                     amplitude * omega * c,
@@ -190,7 +190,7 @@ impl Sensor {
                 // Box-Muller; 1 - U in (0, 1] keeps the logarithm finite.
                 let u1: f64 = 1.0 - rng.random::<f64>();
                 let u2: f64 = rng.random();
-                std * (-2.0 * u1.ln()).sqrt() * (core::f64::consts::TAU * u2).cos()
+                std * libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(core::f64::consts::TAU * u2)
             }
         };
         let m = v + ch.bias + noise;
@@ -250,7 +250,7 @@ impl Actuator {
         Self {
             max_step: cfg.rate_limit.map_or(f64::INFINITY, |r| r * dt),
             a: if lag {
-                (-dt / cfg.time_constant).exp()
+                libm::exp(-dt / cfg.time_constant)
             } else {
                 0.0
             },

@@ -6,10 +6,11 @@
 //! envelope test, saturation); here each is computed with the scalar law's operations
 //! in the same order and chosen by a mask: the hot branches (the surface, the Gaussian
 //! inner gain's polynomial, erfinv's central range, the barrier law's exponential, the
-//! smoothed sign, saturation) in lanes, through the kernels shared with the scalar
-//! code (`kernels::estrin`, `kernels::erf_inv_central`, `kernels::exp_near`); the
-//! cold or library-bound ones (the outer gain's `powf`, erfinv's outer ranges, tanh,
-//! the errors) per lane by calling the scalar code itself. Each lane therefore gives
+//! smoothed sign, saturation, the outer gain's power, erfinv's outer ranges) in lanes,
+//! through the kernels shared with the scalar code (`kernels::estrin`,
+//! `kernels::erf_inv_central`, `kernels::erf_inv_far_lanes`, `kernels::exp_near`,
+//! `kernels::pow_lanes`); the cold ones (the mixed-power inner law, tanh, the errors,
+//! the kernels' rare far arguments) per lane by calling the scalar code itself. Each lane therefore gives
 //! the bits of [`Controller::step`](crate::law::Controller::step) on its own law
 //! (tests/lanes.rs checks it bit for bit).
 
@@ -17,7 +18,7 @@ use super::ppf::LanePpf;
 use super::{F64x, Mask};
 use crate::StepError;
 use crate::gain::{HybridGain, InnerLaw};
-use crate::kernels::{erf_inv_central, erf_inv_impl, exp_lanes};
+use crate::kernels::{erf_inv_central, erf_inv_far_lanes, exp_lanes, pow_lanes};
 use crate::law::{Law, LawCore};
 use crate::ppf::ExpPpf;
 use crate::sign::SignFn;
@@ -96,6 +97,8 @@ pub struct LaneLaw<const N: usize> {
     eps: F64x<N>,
     g_min: F64x<N>,
     gains: [HybridGain<f64>; N],
+    /// The outer law's k0, k1, gamma and eps0^gamma per lane.
+    outer: [F64x<N>; 4],
     gauss: Option<[F64x<N>; 5]>,
     sign: LaneSign<N>,
     u_max: Option<F64x<N>>,
@@ -180,6 +183,12 @@ impl<const N: usize> LaneLaw<N> {
             eps: lanes(&|_, core| core.gain().config().eps),
             g_min: lanes(&|_, core| core.g_min()),
             gains,
+            outer: [
+                lanes(&|_, core| core.gain().config().k0),
+                lanes(&|_, core| core.gain().config().k1),
+                lanes(&|_, core| core.gain().config().gamma),
+                lanes(&|_, core| core.gain().eps0_pow_gamma()),
+            ],
             gauss,
             sign,
             u_max: core0
@@ -209,12 +218,16 @@ impl<const N: usize> LaneLaw<N> {
             }
             None => (F64x::splat(0.0), Mask::splat(true)),
         };
-        let slow = slow.or(outer);
+        if outer.any() {
+            // HybridGain::outer's operations in lanes (r^gamma by the shared kernel).
+            let [k0, k1, gamma, e0g] = self.outer;
+            let rg = pow_lanes(F64x::select(outer, r, F64x::splat(1.0)).abs(), gamma);
+            g = F64x::select(outer, k0 + k1 * rg / (e0g + rg), g);
+        }
+        let slow = slow.and(outer.not());
         if slow.any() {
             for (l, gain) in self.gains.iter().enumerate() {
-                if outer.test(l) {
-                    g.set(l, gain.outer(r.lane(l)));
-                } else if slow.test(l) {
+                if slow.test(l) {
                     g.set(l, gain.inner(r.lane(l)));
                 }
             }
@@ -352,15 +365,13 @@ fn xi_lanes<const N: usize>(x: F64x<N>, rho: F64x<N>) -> (F64x<N>, Mask<N>) {
     let p = F64x::select(bad, zero, F64x::select(margin, one - m, y));
     let q = F64x::select(bad, one, F64x::select(margin, m, one - y));
     let central = p.le(F64x::splat(0.5));
-    let mut mag = one * erf_inv_central(p);
+    let mut mag = erf_inv_central(p);
     let far = central.not();
     if far.any() {
-        for l in 0..N {
-            if far.test(l) {
-                mag.set(l, erf_inv_impl(p.lane(l), q.lane(l), 1.0));
-            }
-        }
+        mag = erf_inv_far_lanes(q, far, mag);
     }
+    // erf_inv_impl's factor s = 1 (exact).
+    let mag = one * mag;
     let bad = bad.or(margin.and(mag.finite().not()));
     let xi = F64x::select(x.lt(zero), -mag, mag);
     (F64x::select(bad, zero, xi), bad)

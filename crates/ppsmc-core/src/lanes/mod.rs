@@ -34,6 +34,12 @@ pub trait Arith:
     /// 2^n for x = n + 1.5 2^52 with n an integer, |n| <= 1022 (the exponential's
     /// scale, built from the bits of x).
     fn pow2_of_shifted(x: Self) -> Self;
+    /// For a positive normal x: (k, f) with x = 2^k (1 + f) and 1 + f in
+    /// [sqrt(2)/2, sqrt(2)), k exact as an f64 (the logarithm's reduction, from the
+    /// bits of x, as fdlibm's `log` splits it).
+    fn log_split(x: Self) -> (Self, Self);
+    /// The correctly rounded square root (IEEE 754, the same bits on every path).
+    fn sqrt(self) -> Self;
 }
 
 /// 1.5 2^52: adding it rounds an f64 of magnitude < 2^51 to an integer, held in the
@@ -46,6 +52,19 @@ fn pow2_bits(x: f64) -> f64 {
     f64::from_bits((k.wrapping_add(1023) as u64) << 52)
 }
 
+/// [`Arith::log_split`] of one f64: the bits of x moved so that the mantissa lands in
+/// [sqrt(2)/2, sqrt(2)) (fdlibm's offset 0x3fe6a09e of the high word), the exponent
+/// read as an f64 by adding it to the bits of 1.5 2^52 (exact: integer operations and
+/// one exact subtraction, which vectorise on every instruction set).
+#[inline(always)]
+fn log_split_bits(x: f64) -> (f64, f64) {
+    const OFFSET: u64 = 0x3ff0_0000_0000_0000 - 0x3fe6_a09e_0000_0000;
+    let ix = x.to_bits().wrapping_add(OFFSET);
+    let k = f64::from_bits(SHIFT.to_bits().wrapping_add(ix >> 52)) - (SHIFT + 1023.0);
+    let m = f64::from_bits((ix & 0x000f_ffff_ffff_ffff).wrapping_add(0x3fe6_a09e_0000_0000));
+    (k, m - 1.0)
+}
+
 impl Arith for f64 {
     #[inline(always)]
     fn splat(v: f64) -> Self {
@@ -54,6 +73,14 @@ impl Arith for f64 {
     #[inline(always)]
     fn pow2_of_shifted(x: Self) -> Self {
         pow2_bits(x)
+    }
+    #[inline(always)]
+    fn log_split(x: Self) -> (Self, Self) {
+        log_split_bits(x)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        libm::sqrt(self)
     }
 }
 
@@ -103,6 +130,18 @@ impl<const N: usize> Arith for F64x<N> {
     #[inline(always)]
     fn pow2_of_shifted(x: Self) -> Self {
         x.map(pow2_bits)
+    }
+    #[inline(always)]
+    fn log_split(x: Self) -> (Self, Self) {
+        let (mut k, mut f) = ([0.0; N], [0.0; N]);
+        for ((k, f), x) in k.iter_mut().zip(f.iter_mut()).zip(x.0) {
+            (*k, *f) = log_split_bits(x);
+        }
+        (F64x(k), F64x(f))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(libm::sqrt)
     }
 }
 

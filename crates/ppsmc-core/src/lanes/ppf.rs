@@ -3,12 +3,11 @@
 //! N lanes that share the time grid (so the memo's decisions, which depend on t only,
 //! are shared) and may differ in (rho0, rho_inf, lambda). Mirrors ppf.rs operation for
 //! operation: w advances by one product per step and is recomputed exactly (the
-//! library's `exp`, one call per lane) every [`PpfMemo::anchor_every`] calls or when
+//! crate's `exp` kernel, per lane) every [`PpfMemo::anchor_every`] calls or when
 //! the step changes.
 
 use super::F64x;
 use crate::ppf::{ExpPpf, PpfMemo};
-use num_traits::Float;
 
 /// N exponential performance functions and their shared memo.
 #[derive(Debug, Clone, Copy)]
@@ -77,7 +76,7 @@ impl<const N: usize> LanePpf<N> {
         if self.has_prev && h_now > 0.0 && h_now.is_finite() {
             if !(self.has_step && self.same_step(h_now, t)) {
                 self.h = h_now;
-                self.q = (-self.lambda).map(|nl| Float::exp(nl * h_now));
+                self.q = (-self.lambda).map(|nl| crate::kernels::exp(nl * h_now));
                 self.has_step = true;
             }
         } else {
@@ -87,7 +86,7 @@ impl<const N: usize> LanePpf<N> {
         self.since_anchor = 1;
         let mut w = self.rho0 - self.rho_inf;
         for l in 0..N {
-            let e = Float::exp(-self.lambda.lane(l) * t);
+            let e = crate::kernels::exp(-self.lambda.lane(l) * t);
             w.set(l, w.lane(l) * e);
         }
         w

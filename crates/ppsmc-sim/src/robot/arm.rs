@@ -126,13 +126,13 @@ impl RigidBody<f64, 2> for TwoLinkArm {
     #[inline]
     fn mass(&self, q: &[f64; 2]) -> [[f64; 2]; 2] {
         let [a0, a1, a2] = self.a;
-        let c2 = q[1].cos();
+        let c2 = libm::cos(q[1]);
         let m12 = a2 + a1 * c2;
         [[a0 + 2.0 * a1 * c2, m12], [m12, a2]]
     }
     #[inline]
     fn coriolis(&self, q: &[f64; 2], qd: &[f64; 2]) -> [f64; 2] {
-        let h = -self.a[1] * q[1].sin();
+        let h = -self.a[1] * libm::sin(q[1]);
         [
             h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]),
             -h * qd[0] * qd[0],
@@ -140,13 +140,13 @@ impl RigidBody<f64, 2> for TwoLinkArm {
     }
     #[inline]
     fn gravity(&self, q: &[f64; 2]) -> [f64; 2] {
-        let c12 = (q[0] + q[1]).cos();
-        [self.w[0] * q[0].cos() + self.w[1] * c12, self.w[1] * c12]
+        let c12 = libm::cos(q[0] + q[1]);
+        [self.w[0] * libm::cos(q[0]) + self.w[1] * c12, self.w[1] * c12]
     }
 }
 
 impl RobotPlant<2> for TwoLinkArm {
     fn potential(&self, q: &[f64; 2]) -> f64 {
-        self.w[0] * q[0].sin() + self.w[1] * (q[0] + q[1]).sin()
+        self.w[0] * libm::sin(q[0]) + self.w[1] * libm::sin(q[0] + q[1])
     }
 }

@@ -60,8 +60,8 @@ impl QuadrotorAttitude {
     /// W(eta): omega = W eta'.
     #[inline]
     pub fn w(eta: &[f64; 3]) -> [[f64; 3]; 3] {
-        let (sp, cp) = eta[0].sin_cos();
-        let (st, ct) = eta[1].sin_cos();
+        let (sp, cp) = libm::sincos(eta[0]);
+        let (st, ct) = libm::sincos(eta[1]);
         [[1.0, 0.0, -st], [0.0, cp, sp * ct], [0.0, -sp, cp * ct]]
     }
     /// The body rates omega = W(eta) eta'.
@@ -94,8 +94,8 @@ impl RigidBody<f64, 3> for QuadrotorAttitude {
     }
     #[inline]
     fn coriolis(&self, eta: &[f64; 3], etad: &[f64; 3]) -> [f64; 3] {
-        let (sp, cp) = eta[0].sin_cos();
-        let (st, ct) = eta[1].sin_cos();
+        let (sp, cp) = libm::sincos(eta[0]);
+        let (st, ct) = libm::sincos(eta[1]);
         let (dp, dt) = (etad[0], etad[1]);
         let wdot = [
             [0.0, 0.0, -ct * dt],
