@@ -31,7 +31,13 @@ pub trait Plant {
     /// for one addition after it, not two).
     #[inline]
     fn deriv(&self, t: f64, x: &State, u: f64, d: f64) -> State {
-        let (f, g) = self.model(t, x);
+        self.deriv_of(x, self.model(t, x), u, d)
+    }
+    /// [`Plant::deriv`] from the model (f, g) = [`Plant::model`] at x, already known
+    /// (the simulation loop evaluates the model once per step, for the law and for the
+    /// step). The dynamics follow from the model: override neither method.
+    #[inline(always)]
+    fn deriv_of(&self, x: &State, (f, g): (f64, f64), u: f64, d: f64) -> State {
         match self.order() {
             Order::First => [(f + d) + g * u, 0.0],
             Order::Second => [x[1], (f + d) + g * u],

@@ -239,10 +239,10 @@ fn row(t: f64, x: &State, out: &ControlOutput<f64>, xi: Option<f64>, d: f64) -> 
     }
 }
 
-/// What the law is given at grid point t: the exact state and the plant's own model.
+/// What the law is given at grid point t: the exact state and the plant's own model
+/// (f, g) there.
 #[inline(always)]
-fn measure<P: Plant>(plant: &P, t: f64, x: &State) -> Measurement<f64> {
-    let (f, g) = plant.model(t, x);
+fn measure(t: f64, x: &State, (f, g): (f64, f64)) -> Measurement<f64> {
     Measurement {
         t,
         e1: x[0],
@@ -307,11 +307,26 @@ fn euler_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: f64, dt: f64) -
 /// One RK4 step with u held; d = [d(t), d(t + dt/2), d(t + dt)].
 #[inline(always)]
 fn rk4_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: [f64; 3], dt: f64) -> State {
-    let h2 = 0.5 * dt;
     let k1 = plant.deriv(t, x, u, d[0]);
-    let k2 = plant.deriv(t + h2, &add(x, h2, &k1), u, d[1]);
-    let k3 = plant.deriv(t + h2, &add(x, h2, &k2), u, d[1]);
-    let k4 = plant.deriv(t + dt, &add(x, dt, &k3), u, d[2]);
+    rk4_from(plant, t, x, k1, u, [d[1], d[2]], dt)
+}
+
+/// The RK4 step of [`rk4_step`] from its first slope k1 = x'(t);
+/// d = [d(t + dt/2), d(t + dt)].
+#[inline(always)]
+fn rk4_from<P: Plant>(
+    plant: &P,
+    t: f64,
+    x: &State,
+    k1: State,
+    u: f64,
+    d: [f64; 2],
+    dt: f64,
+) -> State {
+    let h2 = 0.5 * dt;
+    let k2 = plant.deriv(t + h2, &add(x, h2, &k1), u, d[0]);
+    let k3 = plant.deriv(t + h2, &add(x, h2, &k2), u, d[0]);
+    let k4 = plant.deriv(t + dt, &add(x, dt, &k3), u, d[1]);
     [
         x[0] + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
         x[1] + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
@@ -351,6 +366,32 @@ pub(crate) fn step_plant<P: Plant, G: GridSignal>(
         (rk4_step(plant, t, x, u, [d, d_mid, d_end], dt), d_end)
     } else {
         (euler_step(plant, t, x, u, d, dt), d_grid.next_value())
+    }
+}
+
+/// [`step_plant`] from (t, x) whose model (f, g) = `plant.model(t, x)` is known (the
+/// loop evaluated it for the law): the first derivative of the step is formed from it
+/// rather than from a second evaluation, with the same arithmetic.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn step_plant_from<P: Plant, G: GridSignal>(
+    plant: &P,
+    rk4: bool,
+    t: f64,
+    x: &State,
+    model: (f64, f64),
+    u: f64,
+    d: f64,
+    d_grid: &mut G,
+    dt: f64,
+) -> (State, f64) {
+    let k1 = plant.deriv_of(x, model, u, d);
+    if rk4 {
+        let d_mid = d_grid.next_value();
+        let d_end = d_grid.next_value();
+        (rk4_from(plant, t, x, k1, u, [d_mid, d_end], dt), d_end)
+    } else {
+        (add(x, dt, &k1), d_grid.next_value())
     }
 }
 
@@ -437,7 +478,8 @@ where
     let mut k: i64 = 0;
     loop {
         let t = k as f64 * dt;
-        let out = match law.step(&mut st, &measure(plant, t, &x)) {
+        let model = plant.model(t, &x);
+        let out = match law.step(&mut st, &measure(t, &x, model)) {
             Ok(o) => o,
             Err(e) => return refused(rec, e, t, x, d),
         };
@@ -445,7 +487,7 @@ where
         if k == n {
             return Stop::Horizon;
         }
-        (x, d) = step_plant(plant, RK4, t, &x, out.u, d, &mut d_grid, dt);
+        (x, d) = step_plant_from(plant, RK4, t, &x, model, out.u, d, &mut d_grid, dt);
         if !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }
@@ -535,7 +577,7 @@ where
     for k in 0..=n {
         let t = k as f64 * dt;
         let x = phys(t, &z);
-        let out = match law.step(&mut st, &measure(plant, t, &x)) {
+        let out = match law.step(&mut st, &measure(t, &x, plant.model(t, &x))) {
             Ok(o) => o,
             Err(e) => {
                 let stop = Stop::from_step(e, t);
