@@ -124,6 +124,12 @@ impl<T: Real> LawState<T> {
 
 /// A control law: one required method.
 pub trait Controller<T: Real> {
+    /// Whether [`step`](Self::step) refuses every measurement with a non-finite field
+    /// (an error, the state untouched) before anything else. A loop can then leave the
+    /// finiteness test of the state to the next step and look at the state only when
+    /// the step fails. The laws of this module do; the default is `false`.
+    const REJECTS_NON_FINITE: bool = false;
+
     /// One step: the command for measurement `m`, with diagnostics.
     fn step(
         &self,
@@ -337,6 +343,7 @@ impl<T: Real, P: PerformanceFunction<T>> FirstOrderPpf<T, P> {
 }
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for FirstOrderPpf<T, P> {
+    const REJECTS_NON_FINITE: bool = true;
     #[inline(always)]
     fn step(
         &self,
@@ -408,6 +415,7 @@ pub struct PpfAsWritten<T, P> {
 surface_law_parts!(PpfAsWritten);
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfAsWritten<T, P> {
+    const REJECTS_NON_FINITE: bool = true;
     #[inline(always)]
     fn step(
         &self,
@@ -440,6 +448,7 @@ pub struct NonPpf<T, P> {
 surface_law_parts!(NonPpf);
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for NonPpf<T, P> {
+    const REJECTS_NON_FINITE: bool = true;
     #[inline(always)]
     fn step(
         &self,
@@ -480,6 +489,7 @@ pub struct PpfBarrier<T, P> {
 surface_law_parts!(PpfBarrier);
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for PpfBarrier<T, P> {
+    const REJECTS_NON_FINITE: bool = true;
     #[inline(always)]
     fn step(
         &self,
@@ -579,6 +589,7 @@ impl<T: Real, P: PerformanceFunction<T>> Law<T, P> {
 }
 
 impl<T: Real, P: PerformanceFunction<T>> Controller<T> for Law<T, P> {
+    const REJECTS_NON_FINITE: bool = true;
     #[inline(always)]
     fn step(
         &self,

@@ -481,6 +481,13 @@ where
         let model = plant.model(t, &x);
         let out = match law.step(&mut st, &measure(t, &x, model)) {
             Ok(o) => o,
+            // The state the last step reached was not finite (k >= 1: x0 is): the run
+            // ends at that step's end, as when the test below finds it.
+            Err(_) if C::REJECTS_NON_FINITE && !finite2(&x) => {
+                return Stop::NonFinite {
+                    t: (k - 1) as f64 * dt + dt,
+                };
+            }
             Err(e) => return refused(rec, e, t, x, d),
         };
         rec.record(&row(t, &x, &out, out.xi, d));
@@ -488,7 +495,9 @@ where
             return Stop::Horizon;
         }
         (x, d) = step_plant_from(plant, RK4, t, &x, model, out.u, d, &mut d_grid, dt);
-        if !finite2(&x) {
+        // A law that refuses non-finite measurements tests the new state in its next
+        // step (the arm above).
+        if !C::REJECTS_NON_FINITE && !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }
         k += 1;
