@@ -178,7 +178,11 @@ impl Recorder for MetricsAcc {
             self.m.reaching_time = Some(r.t);
         }
         self.n += 1;
-        self.n_sat += u64::from(r.saturated);
+        // A branch on the (rare) saturated rows, not an addition of the flag on every
+        // row (which the compiler pairs with n's in a vector addition).
+        if r.saturated {
+            self.n_sat += 1;
+        }
         self.last_saturated = r.saturated;
         let sq = r.e1 * r.e1;
         let v = a - r.rho;
