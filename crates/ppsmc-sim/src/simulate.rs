@@ -483,7 +483,7 @@ where
             Ok(o) => o,
             // The state the last step reached was not finite (k >= 1: x0 is): the run
             // ends at that step's end, as when the test below finds it.
-            Err(_) if C::REJECTS_NON_FINITE && !finite2(&x) => {
+            Err(_) if C::REJECTS_NON_FINITE && !RK4 && !finite2(&x) => {
                 return Stop::NonFinite {
                     t: (k - 1) as f64 * dt + dt,
                 };
@@ -496,8 +496,9 @@ where
         }
         (x, d) = step_plant_from(plant, RK4, t, &x, model, out.u, d, &mut d_grid, dt);
         // A law that refuses non-finite measurements tests the new state in its next
-        // step (the arm above).
-        if !C::REJECTS_NON_FINITE && !finite2(&x) {
+        // step (the arm above). RK4 keeps the test here: measured with callgrind, its
+        // loop compiles to fewer instructions per step with it than without.
+        if !(C::REJECTS_NON_FINITE && !RK4) && !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }
         k += 1;
