@@ -475,6 +475,8 @@ where
     // k <= MAX_STEPS < 2^53: the signed conversion gives the same t = k dt as the
     // unsigned one, in one instruction instead of several on baseline x86-64.
     let n = n as i64;
+    // Whether the law's next step tests the new state (see the two uses below).
+    let law_tests_state = C::REJECTS_NON_FINITE && !RK4;
     let mut k: i64 = 0;
     loop {
         let t = k as f64 * dt;
@@ -483,7 +485,7 @@ where
             Ok(o) => o,
             // The state the last step reached was not finite (k >= 1: x0 is): the run
             // ends at that step's end, as when the test below finds it.
-            Err(_) if C::REJECTS_NON_FINITE && !RK4 && !finite2(&x) => {
+            Err(_) if law_tests_state && !finite2(&x) => {
                 return Stop::NonFinite {
                     t: (k - 1) as f64 * dt + dt,
                 };
@@ -498,7 +500,7 @@ where
         // A law that refuses non-finite measurements tests the new state in its next
         // step (the arm above). RK4 keeps the test here: measured with callgrind, its
         // loop compiles to fewer instructions per step with it than without.
-        if !(C::REJECTS_NON_FINITE && !RK4) && !finite2(&x) {
+        if !law_tests_state && !finite2(&x) {
             return Stop::NonFinite { t: t + dt };
         }
         k += 1;

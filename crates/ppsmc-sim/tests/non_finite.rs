@@ -53,8 +53,8 @@ fn run<C: Controller<f64>>(
 
 #[test]
 fn an_overflowing_state_stops_the_run_where_the_loops_own_test_stops_it() {
-    assert!(<Law<f64, ExpPpf<f64>> as Controller<f64>>::REJECTS_NON_FINITE);
-    assert!(!<Plain<Law<f64, ExpPpf<f64>>> as Controller<f64>>::REJECTS_NON_FINITE);
+    const { assert!(<Law<f64, ExpPpf<f64>> as Controller<f64>>::REJECTS_NON_FINITE) };
+    const { assert!(!<Plain<Law<f64, ExpPpf<f64>>> as Controller<f64>>::REJECTS_NON_FINITE) };
     let law = ppsmc_core::paper::law::<f64>(LawKind::NonPpf).unwrap();
     // f = -c e2 cancels the law's -c e2, so the command stays finite while
     // e1 = 1.79e308 grows by about dt e2 = 1e304 a step until it overflows (after
