@@ -167,13 +167,19 @@ impl<T: Real> HybridGain<T> {
     }
 
     /// G_in(r) for the configured inner law, r = |z|.
-    #[inline]
+    #[inline(always)]
     pub fn inner(&self, r: T) -> T {
         let r = r.abs();
         match self.cfg.inner {
-            InnerLaw::MixedPower { a, b, alpha } => a * r.pow_kernel(self.cfg.gamma) + b * r.pow_kernel(alpha),
+            InnerLaw::MixedPower { a, b, alpha } => self.mixed_power(a, b, alpha, r),
             InnerLaw::Gaussian { .. } => self.gaussian(r * r),
         }
+    }
+
+    /// a r^gamma + b r^alpha (out of line: two power kernels).
+    #[inline(never)]
+    fn mixed_power(&self, a: T, b: T, alpha: T, r: T) -> T {
+        a * r.pow_kernel(self.cfg.gamma) + b * r.pow_kernel(alpha)
     }
 
     /// Lambda sqrt(pi/2) e^{-z/2} for z = r^2 >= 0. Inside a thin tube (z < 2^-9) the
@@ -181,15 +187,21 @@ impl<T: Real> HybridGain<T> {
     /// evaluated in Estrin's form (the scale folded into the coefficients, two levels
     /// of independent products instead of a chain of eight operations: it sits on the
     /// loop's critical path, s -> G -> u); elsewhere `exp` itself.
-    #[inline]
+    #[inline(always)]
     fn gaussian(&self, z: T) -> T {
         if z < T::lit(1.0 / 512.0) {
             let [c0, c1, c2, c3, c4] = self.gauss_poly;
             let z2 = z * z;
             (c0 - c1 * z) + z2 * ((c2 - c3 * z) + c4 * z2)
         } else {
-            self.gauss_scale * (-(z / T::lit(2.0))).exp_kernel()
+            self.gaussian_exp(z)
         }
+    }
+
+    /// The Gaussian inner law by the exponential (out of line: outside the thin tube).
+    #[inline(never)]
+    fn gaussian_exp(&self, z: T) -> T {
+        self.gauss_scale * (-(z / T::lit(2.0))).exp_kernel()
     }
 
     /// [`HybridGain::outer`] out of line: the loop's steps are mostly in the tube, so
