@@ -1,7 +1,12 @@
 //! N runs of one scenario shape stepped together in lanes: the paper's second-order
-//! oscillator, the exponential PPF, a sine or constant disturbance, one of the three
-//! second-order laws ([`LaneLaw`]); per lane any x0, disturbance parameters, plant
-//! parameters, law gains and PPF. Euler and RK4.
+//! oscillator, the exponential PPF, one of the three second-order laws ([`LaneLaw`]);
+//! per lane any x0, disturbance, plant parameters, law gains and PPF. Euler and RK4.
+//!
+//! The disturbance: when every lane has a sine (or every lane a constant) it is read in
+//! lanes ([`LaneSignal`]); otherwise (a random signal, a sum of sines, a piecewise
+//! constant, a mix; [`Batch::of_signals`]) each lane reads its own [`Signal`] on the grid
+//! with the scalar loop's own reader at the same grid times, so its values are the
+//! scalar loop's by construction.
 //!
 //! Each lane follows [`simulate_into`](crate::simulate::simulate_into)'s loop operation
 //! for operation (the measurement, the law through [`LaneLaw`], the plant's
@@ -23,7 +28,7 @@
 pub mod dispatch;
 pub mod record;
 
-use crate::disturbance::{Signal, Sine};
+use crate::disturbance::{Disturbance, GridSignal, Signal, Sine, SineGrid};
 use crate::plant::{OscillatorPlant, State};
 use crate::simulate::{Integrator, SimConfig, Stop, finite2};
 use crate::trace::{Exit, Recorder};
@@ -55,7 +60,8 @@ impl LaneSignal {
             _ => s.as_sine().map(LaneSignal::Sine),
         }
     }
-    fn signal(&self) -> Signal {
+    /// The signal as a [`Signal`].
+    pub fn signal(&self) -> Signal {
         match *self {
             LaneSignal::Sine(s) => Signal::Sine {
                 amplitude: s.amplitude,
@@ -67,15 +73,16 @@ impl LaneSignal {
     }
 }
 
-/// One run for a lane.
+/// One run for a lane; its disturbance a [`LaneSignal`] (the default) or any
+/// [`Signal`] (`LaneRun<Signal>`, for [`Batch::of_signals`]).
 #[derive(Debug, Clone, Copy)]
-pub struct LaneRun {
+pub struct LaneRun<S = LaneSignal> {
     /// The plant.
     pub plant: OscillatorPlant,
     /// The law (second order).
     pub law: Law<f64, ExpPpf<f64>>,
     /// The disturbance.
-    pub signal: LaneSignal,
+    pub signal: S,
     /// The initial state.
     pub x0: State,
 }
@@ -83,15 +90,87 @@ pub struct LaneRun {
 impl LaneRun {
     /// This run through the scalar loop ([`simulate_signal_into`](crate::simulate::simulate_signal_into)).
     pub fn simulate_scalar<R: Recorder>(&self, cfg: &SimConfig, rec: &mut R) -> Stop {
+        self.any().simulate_scalar(cfg, rec)
+    }
+
+    /// The run with its disturbance as a [`Signal`].
+    pub fn any(&self) -> LaneRun<Signal> {
+        LaneRun {
+            plant: self.plant,
+            law: self.law,
+            signal: self.signal.signal(),
+            x0: self.x0,
+        }
+    }
+}
+
+impl LaneRun<Signal> {
+    /// This run through the scalar loop ([`simulate_signal_into`](crate::simulate::simulate_signal_into)).
+    pub fn simulate_scalar<R: Recorder>(&self, cfg: &SimConfig, rec: &mut R) -> Stop {
         crate::simulate::simulate_signal_into(
             &self.plant,
             &self.law,
-            &self.signal.signal(),
+            &self.signal,
             self.x0,
             cfg,
             rec,
         )
     }
+}
+
+/// The disturbance of N lanes read on the grid (a source of one value per lane per
+/// grid point, in time order).
+trait LaneSource<const N: usize> {
+    /// d(t_k) of every lane for the next k.
+    fn next_value(&mut self) -> F64x<N>;
+}
+
+/// One lane's grid reader, as the scalar loop reads its signal
+/// ([`simulate_signal_into`](crate::simulate::simulate_signal_into): a sine through
+/// [`Sine`]'s reader, any other signal through [`Signal`]'s); 0 for a lane past the
+/// live ones.
+enum OneGrid<G> {
+    Sine(SineGrid),
+    Other(G),
+    Zero,
+}
+
+/// Each lane's own grid reader (module docs).
+struct PerLaneGrid<G, const N: usize>([OneGrid<G>; N]);
+
+impl<G: GridSignal, const N: usize> LaneSource<N> for PerLaneGrid<G, N> {
+    #[inline(always)]
+    fn next_value(&mut self) -> F64x<N> {
+        let mut v = [0.0; N];
+        for (v, g) in v.iter_mut().zip(&mut self.0) {
+            *v = match g {
+                OneGrid::Sine(s) => s.next_value(),
+                OneGrid::Other(o) => o.next_value(),
+                OneGrid::Zero => 0.0,
+            };
+        }
+        F64x(v)
+    }
+}
+
+/// The grid readers of the first `live` of `runs` with step `dt`.
+fn lane_grids<const N: usize>(
+    runs: &[LaneRun<Signal>; N],
+    live: usize,
+    dt: f64,
+) -> PerLaneGrid<impl GridSignal + '_, N> {
+    let mut l = 0;
+    PerLaneGrid(runs.each_ref().map(|r| {
+        l += 1;
+        if l > live {
+            OneGrid::Zero
+        } else {
+            match r.signal.as_sine() {
+                Some(s) => OneGrid::Sine(s.grid(dt)),
+                None => OneGrid::Other(r.signal.on_grid(dt)),
+            }
+        }
+    }))
 }
 
 /// The disturbance of N lanes on the grid (all sines or all constants).
@@ -112,6 +191,15 @@ enum LaneGrid<const N: usize> {
 }
 
 impl<const N: usize> LaneGrid<N> {
+    /// The lanes' grid of `sig` (all sines or all constants; `None` otherwise).
+    fn of(sig: &[Signal; N], dt: f64) -> Option<Self> {
+        let mut lane = [LaneSignal::Constant(0.0); N];
+        for (l, s) in lane.iter_mut().zip(sig) {
+            *l = LaneSignal::of(s)?;
+        }
+        Self::new(&lane, dt)
+    }
+
     fn new(sig: &[LaneSignal; N], dt: f64) -> Option<Self> {
         if let Some(c) = each(sig, |s| match s {
             LaneSignal::Constant(c) => Some(*c),
@@ -148,7 +236,9 @@ impl<const N: usize> LaneGrid<N> {
             k: 0,
         })
     }
+}
 
+impl<const N: usize> LaneSource<N> for LaneGrid<N> {
     /// d(t_k) of every lane for the next k, as `SineGrid::next_value`.
     #[inline(always)]
     fn next_value(&mut self) -> F64x<N> {
@@ -196,11 +286,14 @@ fn each<T, const N: usize>(v: &[T; N], f: impl Fn(&T) -> Option<f64>) -> Option<
 /// N runs ready to step together (see [`Batch::new`]).
 #[derive(Debug, Clone)]
 pub struct Batch<const N: usize> {
-    runs: [LaneRun; N],
+    runs: [LaneRun<Signal>; N],
     live: usize,
     law: LaneLaw<N>,
     ppf: LanePpf<N>,
-    grid: LaneGrid<N>,
+    /// The disturbance in lanes; `None`: each lane reads its own (module docs).
+    grid: Option<LaneGrid<N>>,
+    /// The disturbance grid's step (dt, or dt/2 for RK4).
+    dt_grid: f64,
     /// -2 zeta wn and wn^2 per lane (the oscillator's f = a e2 - b e1, as
     /// `Oscillator::f` forms it).
     a: F64x<N>,
@@ -211,27 +304,38 @@ pub struct Batch<const N: usize> {
 impl<const N: usize> Batch<N> {
     /// The batch of `runs` (1 ..= N; the lanes past them repeat the first run and are
     /// not recorded); `None` when the runs cannot share lanes: their laws differ in
-    /// shape (`same_shape`), their disturbances in kind, or a law is not second order.
+    /// shape (`same_shape`) or a law is not second order. Sines in every lane (or
+    /// constants in every lane) are read in lanes, any other mix lane by lane.
     pub fn new(runs: &[LaneRun], cfg: &SimConfig) -> Option<Self> {
-        let first = *runs.first()?;
+        let any: Vec<LaneRun<Signal>> = runs.iter().map(LaneRun::any).collect();
+        Self::of_signals(&any, cfg)
+    }
+
+    /// [`Batch::new`] for runs with any [`Signal`]: the lanes whose signals are not all
+    /// sines or all constants read each lane's own signal with the scalar loop's reader
+    /// (module docs).
+    pub fn of_signals(runs: &[LaneRun<Signal>], cfg: &SimConfig) -> Option<Self> {
+        let first = runs.first()?;
         if runs.len() > N {
             return None;
         }
-        let all: [LaneRun; N] = core::array::from_fn(|l| *runs.get(l).unwrap_or(&first));
-        let (law, ppf) = LaneLaw::new(&all.map(|r| r.law))?;
+        let all: [LaneRun<Signal>; N] =
+            core::array::from_fn(|l| runs.get(l).unwrap_or(first).clone());
+        let (law, ppf) = LaneLaw::new(&all.each_ref().map(|r| r.law))?;
         let dt_grid = if cfg.integrator == Integrator::Rk4 {
             0.5 * cfg.dt
         } else {
             cfg.dt
         };
-        let grid = LaneGrid::new(&all.map(|r| r.signal), dt_grid)?;
-        let osc = all.map(|r| r.plant.0);
+        let grid = LaneGrid::of(&all.each_ref().map(|r| r.signal.clone()), dt_grid);
+        let osc = all.each_ref().map(|r| r.plant.0);
         Some(Self {
             runs: all,
             live: runs.len(),
             law,
             ppf,
             grid,
+            dt_grid,
             a: F64x(osc.map(|o| -2.0 * o.zeta() * o.wn())),
             b: F64x(osc.map(|o| o.wn() * o.wn())),
             cfg: *cfg,
@@ -241,6 +345,12 @@ impl<const N: usize> Batch<N> {
     /// The runs that are recorded.
     pub fn live(&self) -> usize {
         self.live
+    }
+
+    /// Whether the disturbance is read in lanes (every lane a sine, or every lane a
+    /// constant) rather than lane by lane.
+    pub fn grid_in_lanes(&self) -> bool {
+        self.grid.is_some()
     }
 
     /// Every live run through the scalar loop (the `scalar` path).
@@ -267,9 +377,9 @@ impl<const N: usize> Batch<N> {
     /// One step of the plant (Euler or RK4 as `simulate::step_plant`); returns the
     /// next state and d(t + dt).
     #[inline(always)]
-    fn step_plant<const RK4: bool>(
+    fn step_plant<const RK4: bool, G: LaneSource<N>>(
         &self,
-        grid: &mut LaneGrid<N>,
+        grid: &mut G,
         x: &[F64x<N>; 2],
         u: F64x<N>,
         d: F64x<N>,
@@ -304,17 +414,30 @@ pub(crate) fn run_batch<const N: usize, R: LaneRecorder<N>>(
     b: &Batch<N>,
     rec: &mut R,
 ) -> [Stop; N] {
-    if b.cfg.integrator == Integrator::Rk4 {
-        run_loop::<N, true, R>(b, rec)
-    } else {
-        run_loop::<N, false, R>(b, rec)
+    let rk4 = b.cfg.integrator == Integrator::Rk4;
+    match b.grid {
+        Some(g) if rk4 => run_loop::<N, true, R, _>(b, rec, g),
+        Some(g) => run_loop::<N, false, R, _>(b, rec, g),
+        None => {
+            let g = lane_grids(&b.runs, b.live, b.dt_grid);
+            if rk4 {
+                run_loop::<N, true, R, _>(b, rec, g)
+            } else {
+                run_loop::<N, false, R, _>(b, rec, g)
+            }
+        }
     }
 }
 
-#[inline(always)]
-fn run_loop<const N: usize, const RK4: bool, R: LaneRecorder<N>>(
+// Inlined into each instruction-set copy in optimised builds; a function of its own
+// in unoptimised ones, whose frames (four loop copies inlined) would overflow a test
+// thread's stack.
+#[cfg_attr(not(debug_assertions), inline(always))]
+#[cfg_attr(debug_assertions, inline(never))]
+fn run_loop<const N: usize, const RK4: bool, R: LaneRecorder<N>, G: LaneSource<N>>(
     b: &Batch<N>,
     rec: &mut R,
+    mut grid: G,
 ) -> [Stop; N] {
     let n = b.cfg.steps();
     let dt = b.cfg.dt;
@@ -335,7 +458,6 @@ fn run_loop<const N: usize, const RK4: bool, R: LaneRecorder<N>>(
     }
     let barrier = b.law.kind() == LaneKind::PpfBarrier;
     let mut ppf = b.ppf;
-    let mut grid = b.grid;
     let mut d = grid.next_value();
     let n = n as i64;
     let mut k: i64 = 0;
@@ -369,7 +491,7 @@ fn run_loop<const N: usize, const RK4: bool, R: LaneRecorder<N>>(
         if k == n {
             break;
         }
-        (x, d) = b.step_plant::<RK4>(&mut grid, &x, out.u, d);
+        (x, d) = b.step_plant::<RK4, G>(&mut grid, &x, out.u, d);
         let bad = x[0].finite().and(x[1].finite()).not().and(active);
         if bad.any() {
             for (l, s) in stops.iter_mut().enumerate().take(live) {
