@@ -12,6 +12,7 @@ pub mod budget;
 pub mod deploy_theory;
 pub mod error;
 pub mod falsify;
+pub mod lanes_batch;
 pub mod montecarlo;
 pub mod output;
 pub mod reproduce;

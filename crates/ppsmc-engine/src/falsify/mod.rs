@@ -33,10 +33,12 @@ mod family;
 pub use family::Family;
 
 use crate::analysis::Design;
+use crate::lanes_batch::{Job, LANES, lane_run_in_box, simulate_jobs};
 use crate::montecarlo::Sampler;
 use crate::scenario::{ControllerDef, Scenario, ScenarioFile, SignalSpec};
 use cmaes::DVector;
 use cmaes::restart::{RestartOptions, RestartStrategy};
+use ppsmc_sim::lanes::Isa;
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -184,6 +186,9 @@ pub enum FalsifyError {
     /// The budget is too small.
     #[error("budget must be at least 20 simulations (got {0})")]
     Budget(usize),
+    /// `PPSMC_ISA` is not a path this CPU runs.
+    #[error("{0}")]
+    Isa(String),
     /// A controller could not be built.
     #[error("building controller `{key}`: {reason}")]
     Controller {
@@ -208,6 +213,8 @@ struct Problem<'a> {
     e2: [f64; 2],
     second: bool,
     eps: f64,
+    /// The instruction-set path of the Monte Carlo's lanes.
+    isa: Isa,
 }
 
 impl Problem<'_> {
@@ -259,7 +266,10 @@ impl Problem<'_> {
             Some(t) => self.simulate(st, &signal, &mut (&mut acc, t)),
             None => self.simulate(st, &signal, &mut acc),
         };
-        let m = acc.finish();
+        self.case(family, st, spec, &acc.finish(), stop)
+    }
+    /// The case of a run from `st` under `spec` that gave metrics `m` and `stop`.
+    fn case(&self, family: Family, st: &Start, spec: SignalSpec, m: &Metrics, stop: Stop) -> Case {
         let (ratio, exit_t) = match stop {
             Stop::EnvelopeLeft { ratio, t } => (ratio, Some(t)),
             _ => (0.0, None),
@@ -284,6 +294,38 @@ impl Problem<'_> {
             ts: st.hold.map(|h| h as f64 * self.scn.sim.dt),
         }
     }
+    /// The cases of `runs` (a start and a disturbance each) of `family`, in order: the
+    /// runs that can share SIMD lanes stepped in lanes on `self.isa`
+    /// ([`crate::lanes_batch`]; the same bits as [`Problem::run`]), the others as
+    /// [`Problem::run`].
+    fn run_all(&self, family: Family, runs: Vec<(Start, SignalSpec)>) -> Vec<Case> {
+        let t_end = self.scn.sim.t_end;
+        let jobs: Vec<Job> = runs
+            .iter()
+            .map(|(st, spec)| Job {
+                lane: self.scn.law(&self.def.spec, st.x0).ok().and_then(|law| {
+                    let signal = family::signal_of(spec, t_end);
+                    lane_run_in_box(self.scn, &law, &signal, st.x0)
+                }),
+                cfg: self.scn.sim,
+                eps: self.eps,
+                rho_inf: self.scn.ppf.rho_inf(),
+            })
+            .collect();
+        simulate_jobs(
+            &jobs,
+            self.isa,
+            false,
+            |i, o| {
+                let (st, spec) = &runs[i];
+                self.case(family, st, spec.clone(), &o.metrics, o.stop)
+            },
+            |i| {
+                let (st, spec) = &runs[i];
+                self.run(family, st, spec.clone(), None)
+            },
+        )
+    }
 }
 
 /// Folds a real number into [0, 1] (reflection), so CMA-ES may step outside the cube.
@@ -303,11 +345,25 @@ fn default_box(scn: &Scenario) -> ([f64; 2], [f64; 2]) {
 }
 
 /// Runs the falsification of `opts` on `scn`; `progress(done, total)` is called after
-/// each simulation (search and Monte Carlo: total = 2 budget).
+/// each simulation (search and Monte Carlo: total = 2 budget). The Monte Carlo's runs
+/// that can share SIMD lanes are stepped in lanes on the path `PPSMC_ISA` names, or the
+/// widest this CPU runs ([`falsify_on`]).
 pub fn falsify(
     scn: &Scenario,
     opts: &FalsifyOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<FalsifyReport, FalsifyError> {
+    let isa = crate::lanes_batch::isa_from_env().map_err(|e| FalsifyError::Isa(e.to_string()))?;
+    falsify_on(scn, opts, progress, isa)
+}
+
+/// [`falsify`] with the Monte Carlo's lanes on instruction-set path `isa`
+/// ([`Isa::Scalar`]: the scalar loop; every path gives the same report, bit for bit).
+pub fn falsify_on(
+    scn: &Scenario,
+    opts: &FalsifyOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    isa: Isa,
 ) -> Result<FalsifyReport, FalsifyError> {
     if opts.budget < 20 {
         return Err(FalsifyError::Budget(opts.budget));
@@ -344,6 +400,7 @@ pub fn falsify(
         },
         second,
         eps,
+        isa,
     };
     let total = 2 * opts.budget;
     let done = AtomicUsize::new(0);
@@ -535,37 +592,44 @@ fn cma(
     (case_at(pb, fam, &u), u)
 }
 
-/// Uniform Monte Carlo with `runs` simulations.
+/// Uniform Monte Carlo with `runs` simulations (in lane batches: [`Problem::run_all`]).
 fn monte_carlo(pb: &Problem<'_>, runs: usize, seed: u64, tick: &(dyn Fn() + Sync)) -> MonteCarlo {
     let sampler = Sampler::new(seed);
     let d_max = pb.scn.d_max;
-    let cases: Vec<Case> = (0..runs as u64)
-        .into_par_iter()
-        .map(|r| {
-            let mut d = sampler.run(r);
-            let x0 = [
-                d.uniform(pb.e1),
-                if pb.second { d.uniform(pb.e2) } else { 0.0 },
-            ];
-            let spec = if r % 2 == 0 {
-                let om = d.uniform([0.5, 40.0]);
-                let ph = d.uniform([0.0, std::f64::consts::TAU]);
-                SignalSpec::Sine {
-                    amplitude: d_max,
-                    omega: om,
-                    phase: ph,
-                }
-            } else {
-                SignalSpec::Random {
-                    bound: d_max,
-                    tau: d.uniform([0.05, 0.5]),
-                    seed: d.bits(),
-                }
-            };
-            // The uncertainty box, drawn after the rest.
-            let (params, hold) = pb.scn.uncertainty.draw(|| d.unit());
-            tick();
-            pb.run(Family::Uniform, &Start { x0, params, hold }, spec, None)
+    let draw = |r: u64| {
+        let mut d = sampler.run(r);
+        let x0 = [
+            d.uniform(pb.e1),
+            if pb.second { d.uniform(pb.e2) } else { 0.0 },
+        ];
+        let spec = if r % 2 == 0 {
+            let om = d.uniform([0.5, 40.0]);
+            let ph = d.uniform([0.0, std::f64::consts::TAU]);
+            SignalSpec::Sine {
+                amplitude: d_max,
+                omega: om,
+                phase: ph,
+            }
+        } else {
+            SignalSpec::Random {
+                bound: d_max,
+                tau: d.uniform([0.05, 0.5]),
+                seed: d.bits(),
+            }
+        };
+        // The uncertainty box, drawn after the rest.
+        let (params, hold) = pb.scn.uncertainty.draw(|| d.unit());
+        (Start { x0, params, hold }, spec)
+    };
+    let idx: Vec<u64> = (0..runs as u64).collect();
+    let cases: Vec<Case> = idx
+        .par_chunks(LANES)
+        .flat_map_iter(|chunk| {
+            let cases = pb.run_all(Family::Uniform, chunk.iter().map(|&r| draw(r)).collect());
+            for _ in &cases {
+                tick();
+            }
+            cases
         })
         .collect();
     let exits = cases.iter().filter(|c| c.left_envelope).count();
@@ -591,6 +655,7 @@ pub fn trace_of(scn: &Scenario, report: &FalsifyReport) -> Trace {
             e2: report.e2_box,
             second: scn.order() == Order::Second,
             eps: 0.0,
+            isa: Isa::Scalar,
         };
         pb.run(
             report.worst.family,

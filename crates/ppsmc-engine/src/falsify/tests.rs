@@ -158,3 +158,83 @@ fn finds_no_exit_inside_the_saturated_certified_set() {
     );
     assert!(rep.worst.peak_u >= u_max * (1.0 - 1e-9), "{:?}", rep.worst);
 }
+
+/// The Monte Carlo with its runs in lanes gives the scalar loop's report, field by
+/// field bit for bit (the search is the same in both: its evaluations are one at a
+/// time).
+#[test]
+fn lanes_give_the_scalar_report_bit_for_bit() {
+    let mut scn = scenario::load("paper-second-order").unwrap();
+    scn.sim.t_end = 2.0;
+    let opts = FalsifyOptions {
+        controller: Some("ppf".into()),
+        budget: 20,
+        ..FalsifyOptions::default()
+    };
+    // One thread: the search's budget cap counts evaluations as they finish, so with
+    // several threads which of a generation's evaluations pass the cap can vary.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let want = one.install(|| falsify_on(&scn, &opts, &quiet, Isa::Scalar).unwrap());
+    assert_eq!(want.monte_carlo.runs, 20);
+    assert!(want.monte_carlo.exits > 0 && want.monte_carlo.exits < 20);
+    for isa in [Isa::Sse2, Isa::Avx2, Isa::Avx512] {
+        if isa.supported() {
+            let got = one.install(|| falsify_on(&scn, &opts, &quiet, isa).unwrap());
+            assert_eq!(format!("{got:?}"), format!("{want:?}"), "{isa:?}");
+            // The Monte Carlo alone on every thread.
+            let got = falsify_on(&scn, &opts, &quiet, isa).unwrap();
+            let w = &want.monte_carlo;
+            assert_eq!(
+                format!("{:?}", got.monte_carlo),
+                format!("{w:?}"),
+                "{isa:?}"
+            );
+        }
+    }
+    // The uniform runs could take lanes (the paper's oscillator, the ideal loop).
+    let pb = Problem {
+        scn: &scn,
+        def: &scn.controllers[1],
+        e1: want.e1_box,
+        e2: want.e2_box,
+        second: true,
+        eps: 0.01,
+        isa: Isa::Sse2,
+    };
+    let st = Start {
+        x0: [0.1, 0.0],
+        params: Vec::new(),
+        hold: None,
+    };
+    let spec = SignalSpec::Random {
+        bound: 0.3,
+        tau: 0.1,
+        seed: 4,
+    };
+    let law = scn.law(&pb.def.spec, st.x0).unwrap();
+    let signal = family::signal_of(&spec, scn.sim.t_end);
+    assert!(lane_run_in_box(&scn, &law, &signal, st.x0).is_some());
+    // run_all (lanes) and run (scalar) agree on a bang-bang and a multi-sine batch too.
+    for fam in [Family::BangBang, Family::MultiSine] {
+        let runs: Vec<(Start, SignalSpec)> = (0..9)
+            .map(|k| {
+                let u: Vec<f64> = (0..fam.dims())
+                    .map(|j| ((k * 7 + j * 3) % 10) as f64 / 10.0)
+                    .collect();
+                let x = Start {
+                    x0: [0.1 * k as f64 - 0.4, 0.2],
+                    ..st.clone()
+                };
+                (x, fam.spec(&u, scn.d_max, scn.sim.t_end))
+            })
+            .collect();
+        let lanes = pb.run_all(fam, runs.clone());
+        for ((s, spec), got) in runs.into_iter().zip(lanes) {
+            let want = pb.run(fam, &s, spec, None);
+            assert_eq!(format!("{got:?}"), format!("{want:?}"), "{fam:?}");
+        }
+    }
+}

@@ -1,41 +1,23 @@
 //! A sweep's runs stepped in lanes: the runs of a group (up to [`LANES`] consecutive
 //! runs of a chunk) that can share lanes (the oscillator plant, the ideal loop, no
-//! drawn plant parameters, a sine or constant disturbance, a second-order law, one
-//! shape and one horizon) are stepped together by `ppsmc_sim::lanes`; any other run
-//! takes the scalar loop. Each lane's metrics and stop are the scalar loop's bits, so
+//! drawn plant parameters, a second-order law, one shape and one horizon; any
+//! disturbance) are stepped together by [`crate::lanes_batch`]; any other run takes the
+//! scalar loop. Each lane's metrics and stop are the scalar loop's bits, so
 //! the records, the chunk files, `runs.csv`, `summary.json` and `merge --verify` are
 //! the same bytes on every path (`PPSMC_ISA=scalar` forces the scalar loop).
 
 use super::load::{Point, Sweep};
 use super::record::{Record, StopCode};
 use crate::error::{Error, Result};
+use crate::lanes_batch::{Job, simulate_jobs};
 use crate::montecarlo::DisturbanceDraw;
-use crate::scenario::{BuiltPlant, ScenarioError};
+use crate::scenario::BuiltPlant;
 use ppsmc_core::law::Law;
 use ppsmc_core::ppf::ExpPpf;
-use ppsmc_sim::lanes::{
-    Batch, Isa, LaneMetrics, LaneRun, LaneSignal, LaneStep, simulate_lanes_into,
-};
+use ppsmc_sim::lanes::Isa;
 use ppsmc_sim::prelude::*;
 
-/// Runs per lane batch (8 f64 lanes: two AVX2 registers, one AVX-512 register, so two
-/// independent chains per step on AVX2; `ppsmc bench` measures 4 and 8: 8 was as fast
-/// or faster per run for the paper laws, with the same instructions per run-step).
-pub const LANES: usize = 8;
-
-/// The instruction-set path of the sweeps: `PPSMC_ISA` if set (an unknown or
-/// unsupported value is an input error naming it), else the widest this CPU runs.
-pub fn isa_from_env() -> Result<Isa> {
-    Isa::from_env().map_err(|e| {
-        ScenarioError {
-            source_name: "PPSMC_ISA".into(),
-            key: None,
-            line: None,
-            message: e.to_string(),
-        }
-        .into()
-    })
-}
+pub use crate::lanes_batch::{LANES, isa_from_env};
 
 /// A run with its draws, plant, law and disturbance built, ready to simulate.
 pub(super) struct Ready<'a> {
@@ -127,16 +109,20 @@ impl Sweep {
                 Prep::Done(_) => None,
             })
             .collect();
-        let mut lanes: Vec<Record> = Vec::new();
-        if isa != Isa::Scalar && !ready.is_empty() {
-            lanes = run_lanes(&ready, isa).unwrap_or_default();
-        }
-        let mut lanes = lanes.into_iter();
+        let jobs: Vec<Job> = ready.iter().map(|r| r.job()).collect();
+        let mut sims = simulate_jobs(
+            &jobs,
+            isa,
+            true,
+            |i, o| ready[i].record(o.metrics, o.step.unwrap_or_default(), &o.stop),
+            |i| ready[i].simulate(None),
+        )
+        .into_iter();
         let mut out = Vec::with_capacity(idx.len());
         for p in preps {
             out.push(match p {
                 Prep::Done(r) => *r,
-                Prep::Ready(r) => match lanes.next() {
+                Prep::Ready(r) => match sims.next() {
                     Some(rec) => rec,
                     None => r.simulate(None),
                 },
@@ -146,55 +132,21 @@ impl Sweep {
     }
 }
 
-/// The runs `ready` in lane batches of [`LANES`]; `None` (the caller takes the scalar
-/// loop) unless every run can share lanes with the others of its batch.
-fn run_lanes(ready: &[&Ready], isa: Isa) -> Option<Vec<Record>> {
-    let mut out = Vec::with_capacity(ready.len());
-    for group in ready.chunks(LANES) {
-        let cfg = group.first()?.p.scn.sim;
-        let runs = group
-            .iter()
-            .map(|r| {
-                if r.p.scn.sim == cfg {
-                    r.lane_run()
-                } else {
-                    None
-                }
-            })
-            .collect::<Option<Vec<LaneRun>>>()?;
-        let batch = Batch::<LANES>::new(&runs, &cfg)?;
-        let lane = |f: &dyn Fn(&Ready) -> f64| {
-            core::array::from_fn(|l| group.get(l).map_or(1.0, |r| f(r)))
-        };
-        let mut rec = (
-            LaneMetrics::<LANES>::new(lane(&|r| r.p.def.spec.gain.eps)),
-            LaneStep::<LANES>::new(lane(&|r| r.p.scn.ppf.rho_inf())),
-        );
-        let stops = simulate_lanes_into(isa, &batch, &mut rec);
-        let (metrics, steps) = (rec.0.finish(), rec.1.finish());
-        for (((r, mt), step), stop) in group.iter().zip(metrics).zip(steps).zip(stops) {
-            out.push(r.record(mt, step, &stop));
-        }
-    }
-    Some(out)
-}
-
 impl Ready<'_> {
-    /// The run as a lane when it can be one.
-    fn lane_run(&self) -> Option<LaneRun> {
+    /// The run as a job of [`simulate_jobs`]: a lane when it can be one (no drawn
+    /// plant parameters, and [`crate::lanes_batch::lane_run`]).
+    fn job(&self) -> Job {
         let scn = &self.p.scn;
-        if self.drawn.is_some() || !scn.deploy.is_ideal() {
-            return None;
+        Job {
+            lane: if self.drawn.is_some() {
+                None
+            } else {
+                crate::lanes_batch::lane_run(scn, &self.law, &self.signal, self.x0)
+            },
+            cfg: scn.sim,
+            eps: self.p.def.spec.gain.eps,
+            rho_inf: scn.ppf.rho_inf(),
         }
-        let BuiltPlant::Oscillator(plant) = &scn.plant else {
-            return None;
-        };
-        Some(LaneRun {
-            plant: *plant,
-            law: self.law,
-            signal: LaneSignal::of(&self.signal)?,
-            x0: self.x0,
-        })
     }
 
     /// The run's online recorders: the metrics and the step response.

@@ -1,9 +1,13 @@
 //! The robustness check of a design over many disturbances and initial conditions (see
 //! the module docs of [`crate::tune`], "Robustness").
 
+use crate::lanes_batch::{Job, LANES, lane_run_in_box, simulate_jobs};
 use crate::montecarlo::Sampler;
 use crate::scenario::uncertainty::Uncertainty;
 use crate::scenario::{ControllerDef, ControllerSpec, Scenario};
+use ppsmc_core::law::Law;
+use ppsmc_core::ppf::ExpPpf;
+use ppsmc_sim::lanes::Isa;
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -126,70 +130,135 @@ pub fn robustness(scn: &Scenario, def: &ControllerDef, runs: usize, seed: u64) -
     )
 }
 
-/// [`robustness`] for a controller spec and explicit settings.
+/// [`robustness`] for a controller spec and explicit settings; the runs that can share
+/// SIMD lanes are stepped in lanes ([`crate::lanes_batch`]; the same bits as the scalar
+/// loop) on the path `PPSMC_ISA` names, or the widest this CPU runs (also when
+/// `PPSMC_ISA` is not a valid name: the paths differ only in speed).
 pub fn robustness_spec(
     scn: &Scenario,
     spec: &ControllerSpec,
     o: &RobustnessOptions,
 ) -> RobustnessReport {
-    let rho0 = scn.ppf.rho0();
+    let isa = crate::lanes_batch::isa_from_env().unwrap_or_else(|_| Isa::detect());
+    robustness_on(scn, spec, o, isa)
+}
+
+/// One run's draws: the initial state, the disturbance, the box point and the law.
+struct Drawn {
+    x0: [f64; 2],
+    dist: Signal,
+    name: String,
+    params: Vec<(String, f64)>,
+    hold: Option<usize>,
+    law: Option<Law<f64, ExpPpf<f64>>>,
+}
+
+/// Run i's draws (the one sampler, with tune's sequential seeding: run i, seed + i).
+fn draw(scn: &Scenario, spec: &ControllerSpec, o: &RobustnessOptions, i: usize) -> Drawn {
+    let (rho0, d_max, t_end) = (scn.ppf.rho0(), scn.d_max, scn.sim.t_end);
+    let mut draws = Sampler::sequential(o.seed).run(i as u64);
+    let e1 = draws.symmetric(o.e1_margin * rho0);
+    let e2 = if scn.order() == Order::Second {
+        draws.symmetric(o.e2_range)
+    } else {
+        0.0
+    };
+    let x0 = [e1, e2];
+    let (dist, name) = if i % 2 == 0 {
+        let omega = draws.affine(1.0, 19.0);
+        let phase = draws.affine(0.0, std::f64::consts::TAU);
+        (
+            Signal::Sine {
+                amplitude: d_max,
+                omega,
+                phase,
+            },
+            format!("{d_max} sin({omega:.4} t + {phase:.4})"),
+        )
+    } else {
+        let tau = draws.affine(0.05, 0.45);
+        let s = draws.bits();
+        (
+            Signal::Random(RandomSignal::new(d_max, tau, t_end, s)),
+            format!("random |d| <= {d_max}, tau = {tau:.4} s, seed {s}"),
+        )
+    };
+    // The uncertainty box, drawn after everything else (so runs without one keep
+    // their numbers).
+    let (params, hold) = scn.uncertainty.draw(|| draws.unit());
+    Drawn {
+        x0,
+        dist,
+        name,
+        params,
+        hold,
+        law: scn.law(spec, x0).ok(),
+    }
+}
+
+impl Drawn {
+    /// The run's report from its metrics and stop.
+    fn run(&self, i: usize, m: &Metrics, stop: &Stop, dt: f64) -> RobustRun {
+        RobustRun {
+            index: i,
+            x0: self.x0,
+            disturbance: self.name.clone(),
+            j_peak: m.j_peak,
+            j_viol: m.j_viol,
+            peak_u: m.peak_u,
+            saturated_fraction: m.saturated_fraction,
+            completed: stop.completed(),
+            stop: stop.describe(),
+            params: self.params.clone(),
+            ts: self.hold.map(|h| h as f64 * dt),
+        }
+    }
+}
+
+/// [`robustness_spec`] on instruction-set path `isa` ([`Isa::Scalar`]: every run
+/// through the scalar loop; any path gives the same report, bit for bit).
+pub fn robustness_on(
+    scn: &Scenario,
+    spec: &ControllerSpec,
+    o: &RobustnessOptions,
+    isa: Isa,
+) -> RobustnessReport {
     let d_max = scn.d_max;
-    let t_end = scn.sim.t_end;
-    let second = scn.order() == Order::Second;
-    let sampler = Sampler::sequential(o.seed);
-    let results: Vec<RobustRun> = (0..o.runs)
-        .into_par_iter()
-        .map(|i| {
-            // The one sampler, with tune's sequential seeding (run i: seed + i).
-            let mut draws = sampler.run(i as u64);
-            let e1 = draws.symmetric(o.e1_margin * rho0);
-            let e2 = if second {
-                draws.symmetric(o.e2_range)
-            } else {
-                0.0
-            };
-            let x0 = [e1, e2];
-            let (dist, name) = if i % 2 == 0 {
-                let omega = draws.affine(1.0, 19.0);
-                let phase = draws.affine(0.0, std::f64::consts::TAU);
-                (
-                    Signal::Sine {
-                        amplitude: d_max,
-                        omega,
-                        phase,
-                    },
-                    format!("{d_max} sin({omega:.4} t + {phase:.4})"),
-                )
-            } else {
-                let tau = draws.affine(0.05, 0.45);
-                let s = draws.bits();
-                (
-                    Signal::Random(RandomSignal::new(d_max, tau, t_end, s)),
-                    format!("random |d| <= {d_max}, tau = {tau:.4} s, seed {s}"),
-                )
-            };
-            // The uncertainty box, drawn after everything else (so runs without one
-            // keep their numbers).
-            let (params, hold) = scn.uncertainty.draw(|| draws.unit());
-            let mut acc = MetricsAcc::new(spec.gain.eps);
-            let stop = match scn.law(spec, x0) {
-                Ok(law) => scn.simulate_in_box((&params, hold), &law, &dist, x0, &mut acc),
-                Err(_) => Stop::NonFinite { t: 0.0 },
-            };
-            let m = acc.finish();
-            RobustRun {
-                index: i,
-                x0,
-                disturbance: name,
-                j_peak: m.j_peak,
-                j_viol: m.j_viol,
-                peak_u: m.peak_u,
-                saturated_fraction: m.saturated_fraction,
-                completed: stop.completed(),
-                stop: stop.describe(),
-                params,
-                ts: hold.map(|h| h as f64 * scn.sim.dt),
-            }
+    let dt = scn.sim.dt;
+    let idx: Vec<usize> = (0..o.runs).collect();
+    let results: Vec<RobustRun> = idx
+        .par_chunks(LANES)
+        .flat_map_iter(|chunk| {
+            let drawn: Vec<Drawn> = chunk.iter().map(|&i| draw(scn, spec, o, i)).collect();
+            let jobs: Vec<Job> = drawn
+                .iter()
+                .map(|d| Job {
+                    lane: d
+                        .law
+                        .as_ref()
+                        .and_then(|law| lane_run_in_box(scn, law, &d.dist, d.x0)),
+                    cfg: scn.sim,
+                    eps: spec.gain.eps,
+                    rho_inf: scn.ppf.rho_inf(),
+                })
+                .collect();
+            simulate_jobs(
+                &jobs,
+                isa,
+                false,
+                |k, out| drawn[k].run(chunk[k], &out.metrics, &out.stop, dt),
+                |k| {
+                    let d = &drawn[k];
+                    let mut acc = MetricsAcc::new(spec.gain.eps);
+                    let stop = match &d.law {
+                        Some(law) => {
+                            scn.simulate_in_box((&d.params, d.hold), law, &d.dist, d.x0, &mut acc)
+                        }
+                        None => Stop::NonFinite { t: 0.0 },
+                    };
+                    d.run(chunk[k], &acc.finish(), &stop, dt)
+                },
+            )
         })
         .collect();
     let mut rep = RobustnessReport {
@@ -237,5 +306,37 @@ impl RobustRun {
     /// Whether the run passed: it covered the horizon with J_viol = 0.
     pub fn ok(&self) -> bool {
         self.completed && self.j_viol == 0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario;
+
+    /// The robustness check with its runs in lanes is the scalar loop's report, field
+    /// by field bit for bit (sine and random disturbances, every lanes path this CPU
+    /// runs).
+    #[test]
+    fn lanes_give_the_scalar_report_bit_for_bit() {
+        let mut scn = scenario::load("paper-second-order").unwrap();
+        scn.sim.t_end = 2.0;
+        let def = &scn.controllers[0];
+        // 2 lane batches, the second partial; sines and random signals mixed.
+        let o = RobustnessOptions::for_scenario(&scn, 13, 3);
+        let d = draw(&scn, &def.spec, &o, 1);
+        let law = d.law.as_ref().unwrap();
+        assert!(matches!(d.dist, Signal::Random(_)));
+        assert!(lane_run_in_box(&scn, law, &d.dist, d.x0).is_some());
+        let want = format!("{:?}", robustness_on(&scn, &def.spec, &o, Isa::Scalar));
+        for isa in [Isa::Sse2, Isa::Avx2, Isa::Avx512] {
+            if isa.supported() {
+                let got = format!("{:?}", robustness_on(&scn, &def.spec, &o, isa));
+                assert_eq!(got, want, "{isa:?}");
+            }
+        }
+        let rep = robustness_on(&scn, &def.spec, &o, Isa::Sse2);
+        assert_eq!(rep.runs, 13);
+        assert!(rep.worst_j_peak > 0.05 && rep.worst_peak_u > 0.0, "{rep:?}");
     }
 }
