@@ -195,6 +195,33 @@ def test_sweep_on_two_threads_is_identical(capfd):
               f"2 threads {t2 - t1:.3f} s, ratio {(t1 - t0) / (t2 - t1):.2f}")
 
 
+def test_sweep_lanes_equal_the_scalar_loop(monkeypatch):
+    # ppsmc.sweep runs the CLI's sweep, so its lane-able runs take the SIMD lanes (the
+    # oscillator, sines and random signals here); PPSMC_ISA=scalar forces the scalar
+    # loop and sse2 the baseline lanes: the arrays must be the same bits.
+    path = str(ROOT / "scenarios" / "sweeps" / "certified-monte-carlo.toml")
+    got = {}
+    for isa in ["scalar", "sse2", None]:
+        if isa is None:
+            monkeypatch.delenv("PPSMC_ISA", raising=False)
+        else:
+            monkeypatch.setenv("PPSMC_ISA", isa)
+        got[isa] = ppsmc.sweep(path, threads=1, progress=False)
+    want = got["scalar"]
+    assert len(want["runs"]["index"]) == 2000
+    for isa in ["sse2", None]:
+        assert got[isa]["summary"] == want["summary"], isa
+        for k, a in want["runs"].items():
+            b = got[isa]["runs"][k]
+            if a.dtype.kind == "f":
+                assert np.array_equal(a.view(np.uint64), b.view(np.uint64)), (isa, k)
+            else:
+                assert np.array_equal(a, b), (isa, k)
+    monkeypatch.setenv("PPSMC_ISA", "avx9")
+    with pytest.raises(Exception, match="PPSMC_ISA"):
+        ppsmc.sweep(path, threads=1, progress=False)
+
+
 def test_sweep_traces_equal_the_cli(tmp_path):
     base = ROOT / "scenarios" / "paper-second-order.toml"
     p = tmp_path / "small.toml"
