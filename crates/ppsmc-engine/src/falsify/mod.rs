@@ -186,9 +186,9 @@ pub enum FalsifyError {
     /// The budget is too small.
     #[error("budget must be at least 20 simulations (got {0})")]
     Budget(usize),
-    /// `PPSMC_ISA` is not a path this CPU runs.
-    #[error("{0}")]
-    Isa(String),
+    /// `PPSMC_ISA` is not a path this CPU runs (an input error).
+    #[error("choosing the instruction set")]
+    Isa(#[source] crate::scenario::ScenarioError),
     /// A controller could not be built.
     #[error("building controller `{key}`: {reason}")]
     Controller {
@@ -201,7 +201,11 @@ pub enum FalsifyError {
 
 impl From<FalsifyError> for crate::Error {
     fn from(e: FalsifyError) -> Self {
-        crate::Error::Failed(e.to_string())
+        match e {
+            // An input error naming the variable (as `ppsmc sweep` reports it).
+            FalsifyError::Isa(e) => e.into(),
+            e => crate::Error::Failed(e.to_string()),
+        }
     }
 }
 
@@ -353,7 +357,14 @@ pub fn falsify(
     opts: &FalsifyOptions,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<FalsifyReport, FalsifyError> {
-    let isa = crate::lanes_batch::isa_from_env().map_err(|e| FalsifyError::Isa(e.to_string()))?;
+    let isa = Isa::from_env().map_err(|e| {
+        FalsifyError::Isa(crate::scenario::ScenarioError {
+            source_name: "PPSMC_ISA".into(),
+            key: None,
+            line: None,
+            message: e.to_string(),
+        })
+    })?;
     falsify_on(scn, opts, progress, isa)
 }
 
