@@ -224,10 +224,20 @@ pub fn robustness_on(
     isa: Isa,
 ) -> RobustnessReport {
     let d_max = scn.d_max;
+    let results = runs_on(scn, spec, o, isa);
+    report(scn, spec, o, d_max, &results)
+}
+
+/// Every run of the check, in order, on path `isa`.
+fn runs_on(
+    scn: &Scenario,
+    spec: &ControllerSpec,
+    o: &RobustnessOptions,
+    isa: Isa,
+) -> Vec<RobustRun> {
     let dt = scn.sim.dt;
     let idx: Vec<usize> = (0..o.runs).collect();
-    let results: Vec<RobustRun> = idx
-        .par_chunks(LANES)
+    idx.par_chunks(LANES)
         .flat_map_iter(|chunk| {
             let drawn: Vec<Drawn> = chunk.iter().map(|&i| draw(scn, spec, o, i)).collect();
             let jobs: Vec<Job> = drawn
@@ -260,7 +270,17 @@ pub fn robustness_on(
                 },
             )
         })
-        .collect();
+        .collect()
+}
+
+/// The report of `results`.
+fn report(
+    scn: &Scenario,
+    spec: &ControllerSpec,
+    o: &RobustnessOptions,
+    d_max: f64,
+    results: &[RobustRun],
+) -> RobustnessReport {
     let mut rep = RobustnessReport {
         runs: o.runs,
         seed: o.seed,
@@ -279,7 +299,7 @@ pub fn robustness_on(
         uncertainty: scn.uncertainty.clone(),
         dt: scn.sim.dt,
     };
-    for r in &results {
+    for r in results {
         let ok = r.ok();
         if ok {
             rep.passed += 1;
@@ -329,10 +349,14 @@ mod tests {
         assert!(matches!(d.dist, Signal::Random(_)));
         assert!(lane_run_in_box(&scn, law, &d.dist, d.x0).is_some());
         let want = format!("{:?}", robustness_on(&scn, &def.spec, &o, Isa::Scalar));
+        let runs = format!("{:?}", runs_on(&scn, &def.spec, &o, Isa::Scalar));
         for isa in [Isa::Sse2, Isa::Avx2, Isa::Avx512] {
             if isa.supported() {
                 let got = format!("{:?}", robustness_on(&scn, &def.spec, &o, isa));
                 assert_eq!(got, want, "{isa:?}");
+                // Every run, not only the worst ones the report keeps.
+                let got = format!("{:?}", runs_on(&scn, &def.spec, &o, isa));
+                assert_eq!(got, runs, "{isa:?}");
             }
         }
         let rep = robustness_on(&scn, &def.spec, &o, Isa::Sse2);
