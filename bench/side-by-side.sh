@@ -19,11 +19,11 @@ def load(kind):
     out = {}
     for cases in runs:
         for c in cases:
-            key = (c["name"], c["law"], c["threads"])
+            key = (c["name"], c["law"], c["threads"], c.get("lanes", 1))
             out.setdefault(key, []).append(c["ns_per_step"])
     return {k: statistics.median(v) for k, v in out.items()}
 old, new = load("old"), load("new")
-print(f"{'case':<40} {'law':<16} {'thr':>3} {'old ns':>8} {'new ns':>8} {'new/old':>8}")
+print(f"{'case':<28} {'law':<16} {'thr':>3} {'lanes':>5} {'old ns':>8} {'new ns':>8} {'new/old':>8}")
 for k in sorted(set(old) & set(new)):
-    print(f"{k[0]:<40} {k[1]:<16} {k[2]:>3} {old[k]:8.1f} {new[k]:8.1f} {new[k]/old[k]:8.2f}")
+    print(f"{k[0]:<28} {k[1]:<16} {k[2]:>3} {k[3]:>5} {old[k]:8.1f} {new[k]:8.1f} {new[k]/old[k]:8.2f}")
 PY

@@ -421,14 +421,17 @@ pub fn falsify_on(
     let aligned_budget = (opts.budget / 10).max(4);
     let family_budget = opts.budget * 35 / 100;
     let refine_budget = opts.budget - aligned_budget - 2 * family_budget;
-    let mut searched = Vec::new();
-    for (i, fam) in [Family::MultiSine, Family::BangBang]
-        .into_iter()
+    // The two families in parallel, each search sequential: its budget cap then cuts
+    // the same evaluations every time (a parallel population would race for the cap),
+    // so the result is the same for a seed on any number of threads.
+    let mut searched: Vec<_> = [Family::MultiSine, Family::BangBang]
+        .into_par_iter()
         .enumerate()
-    {
-        let seed = opts.seed.wrapping_add(i as u64);
-        searched.push((fam, cma(&pb, fam, family_budget, seed, &tick)));
-    }
+        .map(|(i, fam)| {
+            let seed = opts.seed.wrapping_add(i as u64);
+            (fam, cma(&pb, fam, family_budget, seed, &tick))
+        })
+        .collect();
     if let Some(k) = (0..searched.len()).max_by(|&a, &b| {
         searched[a]
             .1
@@ -562,7 +565,7 @@ fn refine(
             .seed(seed.wrapping_add(round))
             .build(f)
             .ok()
-            .and_then(|mut c| c.run_parallel().overall_best)
+            .and_then(|mut c| c.run().overall_best)
             .map(|b| (b.value, b.point.iter().copied().collect::<Vec<f64>>()));
         spent += evals.load(Ordering::Relaxed).min(share);
         if let Some((v, p)) = found
@@ -596,7 +599,7 @@ fn cma(
         .build();
     let best = restarter
         .ok()
-        .and_then(|r| r.run_parallel(|| &objective).best)
+        .and_then(|r| r.run(|| &objective).best)
         .map(|b| b.point.iter().copied().collect::<Vec<f64>>());
     let u = best.unwrap_or_else(|| vec![0.5; dim]);
     tick();

@@ -171,8 +171,9 @@ fn lanes_give_the_scalar_report_bit_for_bit() {
         budget: 20,
         ..FalsifyOptions::default()
     };
-    // One thread: the search's budget cap counts evaluations as they finish, so with
-    // several threads which of a generation's evaluations pass the cap can vary.
+    // One thread for the reference; every path on one thread and on all threads must
+    // give its report (the searches are sequential, so their budget caps cut the same
+    // evaluations whatever the thread count).
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -180,18 +181,12 @@ fn lanes_give_the_scalar_report_bit_for_bit() {
     let want = one.install(|| falsify_on(&scn, &opts, &quiet, Isa::Scalar).unwrap());
     assert_eq!(want.monte_carlo.runs, 20);
     assert!(want.monte_carlo.exits > 0 && want.monte_carlo.exits < 20);
-    for isa in [Isa::Sse2, Isa::Avx2, Isa::Avx512] {
+    for isa in [Isa::Scalar, Isa::Sse2, Isa::Avx2, Isa::Avx512] {
         if isa.supported() {
             let got = one.install(|| falsify_on(&scn, &opts, &quiet, isa).unwrap());
             assert_eq!(format!("{got:?}"), format!("{want:?}"), "{isa:?}");
-            // The Monte Carlo alone on every thread.
             let got = falsify_on(&scn, &opts, &quiet, isa).unwrap();
-            let w = &want.monte_carlo;
-            assert_eq!(
-                format!("{:?}", got.monte_carlo),
-                format!("{w:?}"),
-                "{isa:?}"
-            );
+            assert_eq!(format!("{got:?}"), format!("{want:?}"), "{isa:?}, all threads");
         }
     }
     // The uniform runs could take lanes (the paper's oscillator, the ideal loop).

@@ -107,7 +107,7 @@ pub(crate) fn axis_values(
                             } else if i + 1 == n {
                                 hi
                             } else {
-                                snap_power_of_ten(lo * ratio.powf(frac(i)))
+                                snap_power_of_ten(lo * libm::pow(ratio, frac(i)))
                             }
                         })
                         .collect()
@@ -139,7 +139,7 @@ pub(super) fn snap_power_of_ten(v: f64) -> f64 {
     if !(v.is_finite() && v > 0.0) {
         return v;
     }
-    let k = v.log10().round();
+    let k = libm::log10(v).round();
     // The double nearest 10^k, from its decimal text (powi would round twice).
     let Ok(p) = format!("1e{k}").parse::<f64>() else {
         return v;

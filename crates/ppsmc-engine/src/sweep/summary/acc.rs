@@ -25,7 +25,8 @@ struct Sketch {
 }
 
 fn ln_gamma() -> f64 {
-    ((1.0 + SKETCH_ALPHA) / (1.0 - SKETCH_ALPHA)).ln()
+    // libm (pure Rust): the same buckets on every CPU, so merged shards agree.
+    libm::log((1.0 + SKETCH_ALPHA) / (1.0 - SKETCH_ALPHA))
 }
 
 impl Sketch {
@@ -35,7 +36,7 @@ impl Sketch {
             self.zero += 1;
             return;
         }
-        let k = (a.ln() / ln_gamma()).ceil() as i32;
+        let k = (libm::log(a) / ln_gamma()).ceil() as i32;
         let store = if x > 0.0 {
             &mut self.pos
         } else {
@@ -54,8 +55,8 @@ impl Sketch {
     /// The representative of bucket k: within a relative `SKETCH_ALPHA` of every value
     /// in it.
     fn value(k: i32) -> f64 {
-        let g = ln_gamma().exp();
-        2.0 * (f64::from(k) * ln_gamma()).exp() / (g + 1.0)
+        let g = libm::exp(ln_gamma());
+        2.0 * libm::exp(f64::from(k) * ln_gamma()) / (g + 1.0)
     }
 
     /// The value of rank `rank` (0-based) in increasing order.
