@@ -137,6 +137,12 @@ fn flip(s: &str) -> String {
     format!("{}{}{}", &s[..i], d as char, &s[i + 1..])
 }
 
+/// A number's text with a digit flipped, written as ppsmc writes a number (the shortest
+/// text that reads back to it), so that only the hash or a re-simulation can tell.
+fn flip_number(s: &str) -> String {
+    format!("{}", flip(s).parse::<f64>().expect("a number"))
+}
+
 type Corruption = (&'static str, fn(&Path), &'static str);
 
 /// A harmless change of a runs.csv text.
@@ -183,7 +189,7 @@ const MATRIX: &[Corruption] = &[
     ),
     (
         "flipped digit in J_u",
-        |r| edit(r, 0, "runs.csv", |t| cell(t, 2, "J_u", flip)),
+        |r| edit(r, 0, "runs.csv", |t| cell(t, 2, "J_u", flip_number)),
         "SHA-256",
     ),
     (
@@ -343,7 +349,7 @@ fn an_edit_that_keeps_the_hash_is_caught_only_by_re_simulation() {
     // A J_u edited together with the rows hash of shard.json: every row check passes
     // (no relation ties J_u to the other cells), re-simulating the run finds it.
     let (_d, root) = copy();
-    edit(&root, 0, "runs.csv", |t| cell(t, 2, "J_u", flip));
+    edit(&root, 0, "runs.csv", |t| cell(t, 2, "J_u", flip_number));
     let csv = std::fs::read_to_string(root.join("s0").join("runs.csv")).expect("read");
     let rows: Vec<&str> = csv.lines().collect();
     let sha = sha256_hex(&(rows.join("\n") + "\n"));

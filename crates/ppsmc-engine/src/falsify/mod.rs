@@ -21,8 +21,10 @@
 //!     initial condition of the other families.
 //!
 //! The first two are searched by CMA-ES with BIPOP restarts (the `cmaes` crate) over the
-//! unit cube of their parameters (values outside folded back), each generation
-//! evaluated in parallel (rayon); the seed fixes every draw, so a run is deterministic.
+//! unit cube of their parameters (values outside folded back), the two families in
+//! parallel (rayon), each search sequential (a population evaluated in parallel would
+//! race for the budget's last evaluations); the seed fixes every draw, so a run gives
+//! the same report for a seed on any number of threads.
 //! The same number of simulations is then spent on uniform Monte Carlo
 //! ([`crate::montecarlo`]: x0 uniform in the box, a sine of amplitude d_max with uniform
 //! frequency and phase on even runs, a seeded random signal bounded by d_max on odd

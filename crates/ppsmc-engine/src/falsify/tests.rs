@@ -186,7 +186,11 @@ fn lanes_give_the_scalar_report_bit_for_bit() {
             let got = one.install(|| falsify_on(&scn, &opts, &quiet, isa).unwrap());
             assert_eq!(format!("{got:?}"), format!("{want:?}"), "{isa:?}");
             let got = falsify_on(&scn, &opts, &quiet, isa).unwrap();
-            assert_eq!(format!("{got:?}"), format!("{want:?}"), "{isa:?}, all threads");
+            assert_eq!(
+                format!("{got:?}"),
+                format!("{want:?}"),
+                "{isa:?}, all threads"
+            );
         }
     }
     // The uniform runs could take lanes (the paper's oscillator, the ideal loop).

@@ -141,7 +141,10 @@ impl RigidBody<f64, 2> for TwoLinkArm {
     #[inline]
     fn gravity(&self, q: &[f64; 2]) -> [f64; 2] {
         let c12 = libm::cos(q[0] + q[1]);
-        [self.w[0] * libm::cos(q[0]) + self.w[1] * c12, self.w[1] * c12]
+        [
+            self.w[0] * libm::cos(q[0]) + self.w[1] * c12,
+            self.w[1] * c12,
+        ]
     }
 }
 
