@@ -316,7 +316,7 @@ pub(crate) fn ln_near<A: Arith>(x: A) -> A {
 /// on every CPU) for 0, subnormals, negatives, infinities and NaN.
 #[inline(always)]
 pub(crate) fn ln(x: f64) -> f64 {
-    if x >= f64::MIN_POSITIVE && x < f64::INFINITY {
+    if (f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
         ln_near(x)
     } else {
         ln_far(x)
@@ -355,7 +355,7 @@ pub(crate) fn ln_lanes<const N: usize>(x: F64x<N>) -> F64x<N> {
 /// relative); the same bits on every CPU and in every lane.
 #[inline(always)]
 pub(crate) fn pow(x: f64, y: f64) -> f64 {
-    if x >= f64::MIN_POSITIVE && x < f64::INFINITY {
+    if (f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
         let t = y * ln_near(x);
         if t.abs() < 708.0 {
             return exp_near(t);
