@@ -6,6 +6,8 @@
 //! `StepAcc`) and the stop of each lane must print exactly as the scalar loop's, and a
 //! traced lane's rows must be the scalar trace's bits.
 
+mod common;
+
 use ppsmc_core::prelude::*;
 use ppsmc_sim::lanes::{
     Batch, Isa, LaneMetrics, LaneRun, LaneSignal, LaneStep, simulate_lanes, simulate_lanes_into,
@@ -17,24 +19,7 @@ use rand_chacha::ChaCha8Rng;
 fn random_run(rng: &mut ChaCha8Rng, kind: LawKind, sine: bool, wild: bool) -> LaneRun {
     let rho_inf = rng.random_range(0.2..0.5);
     let rho0 = rho_inf + rng.random_range(1.0..2.5);
-    let ppf = ExpPpf::new(ExpPpfConfig {
-        rho0,
-        rho_inf,
-        lambda: rng.random_range(0.5..2.0),
-    })
-    .unwrap();
-    let gain = HybridGainConfig {
-        k0: rng.random_range(0.3..1.5),
-        k1: rng.random_range(0.5..2.0),
-        gamma: 0.7,
-        eps0: 0.3,
-        eps: 0.01,
-        inner: InnerLaw::Gaussian { lambda: 0.9 },
-    };
-    let lc = LawConfig::new(gain)
-        .with_sign(SignFn::Smooth { delta: 0.01 })
-        .with_u_max(Some(rng.random_range(3.0..8.0)));
-    let law = Law::new(kind, ppf, rng.random_range(0.5..4.0), lc).unwrap();
+    let law = common::random_law(rng, kind, rho0, rho_inf);
     // Wild runs: a large disturbance and a start near the boundary moving out.
     let amp = if wild {
         rng.random_range(2.0..20.0)

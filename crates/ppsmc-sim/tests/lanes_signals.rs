@@ -4,6 +4,8 @@
 //! and stop must print exactly as 8 scalar runs' (every instruction-set path this CPU
 //! runs, Euler and RK4, the three second-order laws, runs that leave the envelope).
 
+mod common;
+
 use ppsmc_core::prelude::*;
 use ppsmc_sim::lanes::{
     Batch, Isa, LaneMetrics, LaneRun, LaneStep, simulate_lanes, simulate_lanes_into,
@@ -61,24 +63,8 @@ fn signal(rng: &mut ChaCha8Rng, l: usize, amp: f64) -> Signal {
 }
 
 fn run(rng: &mut ChaCha8Rng, kind: LawKind, l: usize) -> LaneRun<Signal> {
-    let ppf = ExpPpf::new(ExpPpfConfig {
-        rho0: rng.random_range(1.2..2.5),
-        rho_inf: 0.3,
-        lambda: rng.random_range(0.5..2.0),
-    })
-    .unwrap();
-    let gain = HybridGainConfig {
-        k0: rng.random_range(0.3..1.5),
-        k1: rng.random_range(0.5..2.0),
-        gamma: 0.7,
-        eps0: 0.3,
-        eps: 0.01,
-        inner: InnerLaw::Gaussian { lambda: 0.9 },
-    };
-    let lc = LawConfig::new(gain)
-        .with_sign(SignFn::Smooth { delta: 0.01 })
-        .with_u_max(Some(rng.random_range(3.0..8.0)));
-    let law = Law::new(kind, ppf, rng.random_range(0.5..4.0), lc).unwrap();
+    let rho0 = rng.random_range(1.2..2.5);
+    let law = common::random_law(rng, kind, rho0, 0.3);
     // One run in four is wild (a large disturbance from near the boundary): the
     // barrier law stops it when it leaves the envelope.
     let wild = rng.random_bool(0.25);
