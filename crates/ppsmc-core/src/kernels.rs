@@ -329,12 +329,17 @@ fn ln_far(x: f64) -> f64 {
     libm::log(x)
 }
 
+/// The lanes holding a positive normal finite number (the kernels' own range).
+#[inline(always)]
+fn positive_normal<const N: usize>(x: F64x<N>) -> crate::lanes::Mask<N> {
+    x.ge(F64x::splat(f64::MIN_POSITIVE))
+        .and(x.lt(F64x::splat(f64::INFINITY)))
+}
+
 /// [`ln`] for N lanes (the rare lanes outside the normal range one call each).
 #[inline(always)]
 pub(crate) fn ln_lanes<const N: usize>(x: F64x<N>) -> F64x<N> {
-    let near = x
-        .ge(F64x::splat(f64::MIN_POSITIVE))
-        .and(x.lt(F64x::splat(f64::INFINITY)));
+    let near = positive_normal(x);
     let mut y = ln_near(F64x::select(near, x, F64x::splat(1.0)));
     let far = near.not();
     if far.any() {
@@ -374,9 +379,7 @@ fn pow_far(x: f64, y: f64) -> f64 {
 #[inline(always)]
 pub(crate) fn pow_lanes<const N: usize>(x: F64x<N>, y: F64x<N>) -> F64x<N> {
     let one = F64x::splat(1.0);
-    let normal = x
-        .ge(F64x::splat(f64::MIN_POSITIVE))
-        .and(x.lt(F64x::splat(f64::INFINITY)));
+    let normal = positive_normal(x);
     let t = y * ln_near(F64x::select(normal, x, one));
     let near = normal.and(t.abs().lt(F64x::splat(708.0)));
     let mut r = exp_near(F64x::select(near, t, F64x::splat(0.0)));
