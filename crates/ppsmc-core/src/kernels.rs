@@ -34,38 +34,48 @@ pub(crate) fn estrin<A: Arith, const N: usize>(z: A, c: &[f64; N]) -> A {
     let k = A::splat;
     let z2 = z * z;
     let z4 = z2 * z2;
-    // The first eight coefficients (p0..p7 with zeros beyond N).
-    let low8 = |c0: f64, c1: f64, c2: f64, c3: f64, c4: f64, c5: f64, c6: f64, c7: f64| {
-        ((k(c0) + k(c1) * z) + z2 * (k(c2) + k(c3) * z))
-            + z4 * ((k(c4) + k(c5) * z) + z2 * (k(c6) + k(c7) * z))
-    };
+    // The first eight coefficients go through `low8_of`, a function marked
+    // inline(always): a closure here was outlined, losing the caller's instruction set
+    // and passing the lanes through memory.
     match *c.as_slice() {
         [c0, c1, c2, c3, c4, c5, c6] => {
             ((k(c0) + k(c1) * z) + z2 * (k(c2) + k(c3) * z))
                 + z4 * ((k(c4) + k(c5) * z) + z2 * k(c6))
         }
-        [c0, c1, c2, c3, c4, c5, c6, c7] => low8(c0, c1, c2, c3, c4, c5, c6, c7),
+        [c0, c1, c2, c3, c4, c5, c6, c7] => low8_of(z, z2, z4, [c0, c1, c2, c3, c4, c5, c6, c7]),
         [c0, c1, c2, c3, c4, c5, c6, c7, c8] => {
-            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * k(c8)
+            low8_of(z, z2, z4, [c0, c1, c2, c3, c4, c5, c6, c7]) + (z4 * z4) * k(c8)
         }
         [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9] => {
-            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * (k(c8) + k(c9) * z)
+            low8_of(z, z2, z4, [c0, c1, c2, c3, c4, c5, c6, c7]) + (z4 * z4) * (k(c8) + k(c9) * z)
         }
         [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10] => {
-            low8(c0, c1, c2, c3, c4, c5, c6, c7) + (z4 * z4) * ((k(c8) + k(c9) * z) + z2 * k(c10))
+            low8_of(z, z2, z4, [c0, c1, c2, c3, c4, c5, c6, c7])
+                + (z4 * z4) * ((k(c8) + k(c9) * z) + z2 * k(c10))
         }
         [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11] => {
-            low8(c0, c1, c2, c3, c4, c5, c6, c7)
+            low8_of(z, z2, z4, [c0, c1, c2, c3, c4, c5, c6, c7])
                 + (z4 * z4) * ((k(c8) + k(c9) * z) + z2 * (k(c10) + k(c11) * z))
         }
         [c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11, c12, c13] => {
-            low8(c0, c1, c2, c3, c4, c5, c6, c7)
+            low8_of(z, z2, z4, [c0, c1, c2, c3, c4, c5, c6, c7])
                 + (z4 * z4)
                     * (((k(c8) + k(c9) * z) + z2 * (k(c10) + k(c11) * z))
                         + z4 * (k(c12) + k(c13) * z))
         }
         _ => c.iter().rev().fold(k(0.0), |acc, v| acc * z + k(*v)),
     }
+}
+
+/// (c0 + c1 z) + z^2 (c2 + c3 z) + z^4 ((c4 + c5 z) + z^2 (c6 + c7 z)). Always inlined
+/// when optimised; a call in debug builds, where every inlined copy in every arm of
+/// every `estrin` would get its own stack slots (the lane tests' threads overflowed).
+#[cfg_attr(not(debug_assertions), inline(always))]
+#[cfg_attr(debug_assertions, inline(never))]
+fn low8_of<A: Arith>(z: A, z2: A, z4: A, c: [f64; 8]) -> A {
+    let k = A::splat;
+    ((k(c[0]) + k(c[1]) * z) + z2 * (k(c[2]) + k(c[3]) * z))
+        + z4 * ((k(c[4]) + k(c[5]) * z) + z2 * (k(c[6]) + k(c[7]) * z))
 }
 
 /// The central range p <= 1/2 of [`erf_inv_impl`] (before the factor s), for f64 and

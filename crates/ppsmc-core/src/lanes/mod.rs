@@ -141,7 +141,42 @@ impl<const N: usize> Arith for F64x<N> {
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
-        self.map(libm::sqrt)
+        sqrt_lanes(self)
+    }
+}
+
+/// The square root of every lane, two lanes per SSE2 `sqrtpd` on x86-64 (which the
+/// compiler may widen under AVX), and `libm::sqrt` elsewhere and for an odd last lane.
+/// The square root is correctly rounded by IEEE 754, so every path gives the same bits.
+/// (libm's scalar sqrt, one lane at a time, was the largest cost of the barrier law's
+/// middle range in lanes.)
+#[inline(always)]
+#[allow(unsafe_code)]
+fn sqrt_lanes<const N: usize>(x: F64x<N>) -> F64x<N> {
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    {
+        use core::arch::x86_64::{_mm_cvtsd_f64, _mm_set_pd, _mm_sqrt_pd, _mm_unpackhi_pd};
+        let mut r = x.0;
+        let mut pairs = r.chunks_exact_mut(2);
+        for pair in &mut pairs {
+            if let [a, b] = pair {
+                // SAFETY: these SSE2 intrinsics take and return registers only (no
+                // pointers), and this block is compiled only where SSE2 is enabled for
+                // the whole crate (it is part of the x86-64 baseline).
+                (*a, *b) = unsafe {
+                    let v = _mm_sqrt_pd(_mm_set_pd(*b, *a));
+                    (_mm_cvtsd_f64(v), _mm_cvtsd_f64(_mm_unpackhi_pd(v, v)))
+                };
+            }
+        }
+        for last in pairs.into_remainder() {
+            *last = libm::sqrt(*last);
+        }
+        F64x(r)
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+    {
+        x.map(libm::sqrt)
     }
 }
 
