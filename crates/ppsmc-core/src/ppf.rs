@@ -32,17 +32,13 @@ pub trait PerformanceFunction<T: Real> {
 }
 
 /// What a performance function remembers between the calls of
-/// [`PerformanceFunction::eval_seq`]: the last time and value, and the step and decay
-/// factor of a fixed time step once two calls have shown one.
+/// [`PerformanceFunction::eval_seq`]: the last value, the clock (last time, and the step
+/// once two calls have shown one) and the decay factor of that step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PpfMemo<T> {
-    t: T,
+    clock: StepClock<T>,
     w: T,
-    h: T,
     q: T,
-    since_anchor: u32,
-    has_prev: bool,
-    has_step: bool,
 }
 
 impl<T: Real> PpfMemo<T> {
@@ -53,6 +49,71 @@ impl<T: Real> PpfMemo<T> {
     #[inline]
     pub fn anchor_every() -> u32 {
         if T::epsilon() < T::lit(1e-10) { 64 } else { 1 }
+    }
+}
+
+/// The memo's clock, shared by the scalar memo and the lanes' (whose lanes share one
+/// time grid): the last call's time, and the fixed step two calls showed.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct StepClock<T> {
+    t: T,
+    h: T,
+    /// The tolerance of [`StepClock::on_step`] until the next anchor.
+    tol: T,
+    /// Calls left that may advance by the step before the next anchor (0 while no step
+    /// is known).
+    left: u32,
+    has_prev: bool,
+    has_step: bool,
+}
+
+impl<T: Real> StepClock<T> {
+    /// Whether the call at t = last t + `h_now` is one more call on the learned step
+    /// within `every` calls of the anchor (counted when it is). One subtraction and one
+    /// comparison against the tolerance fixed at the anchor: 4 ulps of the largest t
+    /// the window can reach, plus 1e-9 h.
+    #[inline(always)]
+    pub(crate) fn on_step(&mut self, h_now: T) -> bool {
+        let on = self.left > 0 && (h_now - self.h).abs() <= self.tol;
+        if on {
+            self.left -= 1;
+        }
+        on
+    }
+
+    /// The time from the last call to `t`.
+    #[inline(always)]
+    pub(crate) fn since(&self, t: T) -> T {
+        t - self.t
+    }
+
+    /// Records the call at `t`.
+    #[inline(always)]
+    pub(crate) fn set(&mut self, t: T) {
+        self.t = t;
+    }
+
+    /// An exact evaluation at t (`h_now` from the last call): starts a new window and
+    /// returns the step when it is new (the caller recomputes its factor), `None` when
+    /// it is the known step or there is none (time went backwards, a first call, a
+    /// non-finite time).
+    #[inline(always)]
+    pub(crate) fn anchor(&mut self, t: T, h_now: T, every: u32) -> Option<T> {
+        let mut learned = None;
+        if self.has_prev && h_now > T::zero() && h_now.is_finite() {
+            if !(self.has_step && self.same_step(h_now, t)) {
+                self.h = h_now;
+                self.has_step = true;
+                learned = Some(h_now);
+            }
+        } else {
+            self.has_step = false;
+        }
+        self.has_prev = t.is_finite();
+        self.left = if self.has_step { every - 1 } else { 0 };
+        let reach = t.abs() + T::lit(f64::from(every)) * self.h;
+        self.tol = self.h * T::lit(1e-9) + T::lit(4.0) * T::epsilon() * reach;
+        learned
     }
 
     /// Whether `h_now` is the remembered step, to within the rounding of `t`'s grid
@@ -175,14 +236,13 @@ impl<T: Real> PerformanceFunction<T> for ExpPpf<T> {
         if every == 1 {
             return self.eval(t);
         }
-        let h_now = t - memo.t;
-        let w = if memo.has_step && memo.since_anchor < every && memo.same_step(h_now, t) {
-            memo.since_anchor += 1;
+        let h_now = memo.clock.since(t);
+        let w = if memo.clock.on_step(h_now) {
             memo.w * memo.q
         } else {
-            self.anchor(memo, t, h_now)
+            self.anchor(memo, t, h_now, every)
         };
-        memo.t = t;
+        memo.clock.set(t);
         memo.w = w;
         (w + self.rho_inf, -self.lambda * w)
     }
@@ -191,18 +251,10 @@ impl<T: Real> PerformanceFunction<T> for ExpPpf<T> {
 impl<T: Real> ExpPpf<T> {
     /// The exact w(t); learns the step h_now (and its factor q) when it is new.
     #[cold]
-    fn anchor(&self, memo: &mut PpfMemo<T>, t: T, h_now: T) -> T {
-        if memo.has_prev && h_now > T::zero() && h_now.is_finite() {
-            if !(memo.has_step && memo.same_step(h_now, t)) {
-                memo.h = h_now;
-                memo.q = (-self.lambda * h_now).exp_kernel();
-                memo.has_step = true;
-            }
-        } else {
-            memo.has_step = false;
+    fn anchor(&self, memo: &mut PpfMemo<T>, t: T, h_now: T, every: u32) -> T {
+        if let Some(h) = memo.clock.anchor(t, h_now, every) {
+            memo.q = (-self.lambda * h).exp_kernel();
         }
-        memo.has_prev = t.is_finite();
-        memo.since_anchor = 1;
         self.w(t)
     }
 }

@@ -7,7 +7,7 @@
 //! the step changes.
 
 use super::F64x;
-use crate::ppf::{ExpPpf, PpfMemo};
+use crate::ppf::{ExpPpf, PpfMemo, StepClock};
 
 /// N exponential performance functions and their shared memo.
 #[derive(Debug, Clone, Copy)]
@@ -17,11 +17,7 @@ pub struct LanePpf<const N: usize> {
     lambda: F64x<N>,
     w: F64x<N>,
     q: F64x<N>,
-    t: f64,
-    h: f64,
-    since_anchor: u32,
-    has_prev: bool,
-    has_step: bool,
+    clock: StepClock<f64>,
 }
 
 impl<const N: usize> LanePpf<N> {
@@ -34,11 +30,7 @@ impl<const N: usize> LanePpf<N> {
             lambda: F64x(ppf.map(|p| p.lambda())),
             w: z,
             q: z,
-            t: 0.0,
-            h: 0.0,
-            since_anchor: 0,
-            has_prev: false,
-            has_step: false,
+            clock: StepClock::default(),
         }
     }
 
@@ -47,24 +39,17 @@ impl<const N: usize> LanePpf<N> {
         self.rho_inf.lane(l)
     }
 
-    #[inline(always)]
-    fn same_step(&self, h_now: f64, t: f64) -> bool {
-        let tol = self.h * 1e-9 + 4.0 * f64::EPSILON * t.abs();
-        (h_now - self.h).abs() <= tol
-    }
-
     /// (rho(t), rho'(t)) of every lane, for calls in time order.
     #[inline(always)]
     pub fn eval_seq(&mut self, t: f64) -> (F64x<N>, F64x<N>) {
         let every = PpfMemo::<f64>::anchor_every();
-        let h_now = t - self.t;
-        let w = if self.has_step && self.since_anchor < every && self.same_step(h_now, t) {
-            self.since_anchor += 1;
+        let h_now = self.clock.since(t);
+        let w = if self.clock.on_step(h_now) {
             self.w * self.q
         } else {
-            self.anchor(t, h_now)
+            self.anchor(t, h_now, every)
         };
-        self.t = t;
+        self.clock.set(t);
         self.w = w;
         (w + self.rho_inf, -self.lambda * w)
     }
@@ -72,18 +57,10 @@ impl<const N: usize> LanePpf<N> {
     /// The exact w(t) = (rho0 - rho_inf) e^{-lambda t}; learns the step when it is new.
     #[cold]
     #[inline(never)]
-    fn anchor(&mut self, t: f64, h_now: f64) -> F64x<N> {
-        if self.has_prev && h_now > 0.0 && h_now.is_finite() {
-            if !(self.has_step && self.same_step(h_now, t)) {
-                self.h = h_now;
-                self.q = (-self.lambda).map(|nl| crate::kernels::exp(nl * h_now));
-                self.has_step = true;
-            }
-        } else {
-            self.has_step = false;
+    fn anchor(&mut self, t: f64, h_now: f64, every: u32) -> F64x<N> {
+        if let Some(h) = self.clock.anchor(t, h_now, every) {
+            self.q = (-self.lambda).map(|nl| crate::kernels::exp(nl * h));
         }
-        self.has_prev = t.is_finite();
-        self.since_anchor = 1;
         let mut w = self.rho0 - self.rho_inf;
         for l in 0..N {
             let e = crate::kernels::exp(-self.lambda.lane(l) * t);
