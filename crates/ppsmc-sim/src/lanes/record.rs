@@ -246,18 +246,21 @@ impl<const N: usize> LaneRecorder<N> for LaneMetrics<N> {
         let (rho, u) = (o.rho, o.u);
         let a = e1.abs();
         let up = act.and(a.ge(self.j_peak * rho));
-        self.j_peak = F64x::select(up, self.j_peak.max(a / rho), self.j_peak);
+        // The division only on the (rare) steps where some lane may raise its peak.
+        if up.any() {
+            self.j_peak = F64x::select(up, self.j_peak.max(a / rho), self.j_peak);
+        }
         let ua = u.abs();
         self.peak_u = F64x::select(act.and(ua.gt(self.peak_u)), ua, self.peak_u);
         let reach = act.and(self.reached.not()).and(o.s.abs().le(self.eps));
         self.reached = self.reached.or(reach);
         self.reach_t = F64x::select(reach, t, self.reach_t);
-        for l in 0..N {
-            let on = u64::from(act.test(l));
-            if let (Some(n), Some(ns)) = (self.n.get_mut(l), self.n_sat.get_mut(l)) {
-                *n += on;
-                *ns += on & u64::from(o.saturated.test(l));
-            }
+        // The masks' lanes are all ones or all zeros, so `& 1` is the lane's 0 or 1 (a
+        // vector addition, not a test per lane).
+        let counts = self.n.iter_mut().zip(self.n_sat.iter_mut());
+        for ((n, ns), (on, sat)) in counts.zip(act.0.into_iter().zip(o.saturated.0)) {
+            *n += on & 1;
+            *ns += on & sat & 1;
         }
         self.last_sat = Mask::select(act, o.saturated, self.last_sat);
         let sq = e1 * e1;
