@@ -493,6 +493,19 @@ fn measurement_checks<T: Real>() {
                 );
             }
         }
+        // Finite fields whose sum overflows: finite inputs (the fast test's sum is
+        // infinite, the exact test decides).
+        let big = Measurement {
+            f: T::max_value(),
+            g: T::max_value(),
+            ..good
+        };
+        assert_ne!(
+            law.step(&mut LawState::default(), &big).map(|_| ()),
+            Err(StepError::NonFiniteInput),
+            "{:?}",
+            law.kind()
+        );
         for g in [0.0, 1e-12, -1e-10] {
             let m = Measurement {
                 g: T::lit(g),
