@@ -1,9 +1,9 @@
 //! `LaneMetrics` against one scalar `MetricsAcc` per lane fed the same rows, for any
 //! caller: lanes that are not recorded at the first call, that miss calls and come
 //! back, that exit and stop (and are not recorded after), rows inside and outside the
-//! envelope, saturated or not, through `record` and (every lane active) `record_all`.
-//! The simulator's loop only drops lanes (tests/lanes.rs); this covers the rest of the
-//! recorder's contract. Bit for bit: the Debug text of the metrics must be equal.
+//! envelope, saturated or not. The simulator's loop only drops lanes (tests/lanes.rs);
+//! this covers the rest of the recorder's contract. Bit for bit: the Debug text of the
+//! metrics must be equal.
 use ppsmc_core::lanes::law::LaneOutput;
 use ppsmc_core::lanes::{F64x, Mask};
 use ppsmc_sim::lanes::{LaneMetrics, LaneRecorder, LaneRows};
@@ -90,14 +90,7 @@ fn compare(seed: u64, regular: bool) {
             has_xi: false,
             d: F64x::splat(0.0),
         };
-        // A call with every lane active goes (as the simulator's loop does) through
-        // `record_all`, the path without per-lane selects once all lanes have started;
-        // at random through `record` with the full mask.
-        if active.all() && (regular || rng.random_bool(0.5)) {
-            soa.record_all(&rows);
-        } else {
-            soa.record(&rows, active);
-        }
+        soa.record(&rows, active);
         for (l, a) in one.iter_mut().enumerate() {
             if active.test(l) {
                 a.record(&rows.row(l));

@@ -461,9 +461,6 @@ fn run_loop<const N: usize, const RK4: bool, R: LaneRecorder<N>, G: LaneSource<N
     let mut d = grid.next_value();
     let n = n as i64;
     let mut k: i64 = 0;
-    // Every lane active (most batches, most steps): the recorders' path without
-    // per-lane selects, and no idling of lanes.
-    let mut full = active.all();
     while active.any() {
         let t = k as f64 * dt;
         let m = LaneMeasurement {
@@ -482,7 +479,6 @@ fn run_loop<const N: usize, const RK4: bool, R: LaneRecorder<N>, G: LaneSource<N
                 }
             }
             active = active.and(stopped.not());
-            full = false;
         }
         let rows = LaneRows {
             t,
@@ -491,11 +487,7 @@ fn run_loop<const N: usize, const RK4: bool, R: LaneRecorder<N>, G: LaneSource<N
             has_xi: barrier,
             d,
         };
-        if full {
-            rec.record_all(&rows);
-        } else {
-            rec.record(&rows, active);
-        }
+        rec.record(&rows, active);
         if k == n {
             break;
         }
@@ -508,16 +500,13 @@ fn run_loop<const N: usize, const RK4: bool, R: LaneRecorder<N>, G: LaneSource<N
                 }
             }
             active = active.and(bad.not());
-            full = false;
         }
         // Idle lanes hold 0 (cheap paths, no NaN).
-        if !full {
-            let zero = F64x::splat(0.0);
-            x = [
-                F64x::select(active, x[0], zero),
-                F64x::select(active, x[1], zero),
-            ];
-        }
+        let zero = F64x::splat(0.0);
+        x = [
+            F64x::select(active, x[0], zero),
+            F64x::select(active, x[1], zero),
+        ];
         k += 1;
     }
     stops

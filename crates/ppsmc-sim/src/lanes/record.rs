@@ -61,12 +61,6 @@ impl<const N: usize> LaneRows<'_, N> {
 pub trait LaneRecorder<const N: usize> {
     /// The rows of the lanes set in `active`.
     fn record(&mut self, rows: &LaneRows<N>, active: Mask<N>);
-    /// The rows of every lane (all active): `record` with the full mask, which a
-    /// recorder may take on a path without per-lane selects.
-    #[inline(always)]
-    fn record_all(&mut self, rows: &LaneRows<N>) {
-        self.record(rows, Mask::splat(true));
-    }
     /// Lane l's exit sample (see [`Recorder::exit`]).
     fn exit(&mut self, l: usize, exit: &Exit);
     /// Why lane l ended early (see [`Recorder::stopped`]).
@@ -111,11 +105,6 @@ impl<A: LaneRecorder<N>, B: LaneRecorder<N>, const N: usize> LaneRecorder<N> for
         self.0.record(rows, active);
         self.1.record(rows, active);
     }
-    #[inline(always)]
-    fn record_all(&mut self, rows: &LaneRows<N>) {
-        self.0.record_all(rows);
-        self.1.record_all(rows);
-    }
     fn exit(&mut self, l: usize, exit: &Exit) {
         self.0.exit(l, exit);
         self.1.exit(l, exit);
@@ -137,9 +126,6 @@ pub struct LaneMetrics<const N: usize> {
     accs: [MetricsAcc; N],
     /// Lanes whose scalar accumulator holds the whole state (after an exit or a stop).
     detached: Mask<N>,
-    /// Every lane has started and none is detached: a row of all lanes takes
-    /// [`LaneMetrics::record_warm`].
-    warm: bool,
     eps: F64x<N>,
     started: Mask<N>,
     prev_t: F64x<N>,
@@ -171,7 +157,6 @@ impl<const N: usize> LaneMetrics<N> {
         Self {
             accs: eps.map(MetricsAcc::new),
             detached: no,
-            warm: false,
             eps: F64x(eps),
             started: no,
             prev_t: z,
@@ -224,7 +209,6 @@ impl<const N: usize> LaneMetrics<N> {
         if !self.detached.test(l) {
             self.sync(l);
             self.detached.set(l, true);
-            self.warm = false;
         }
         self.accs.get_mut(l)
     }
@@ -235,54 +219,6 @@ impl<const N: usize> LaneMetrics<N> {
             self.detach(l);
         }
         self.accs.map(MetricsAcc::finish)
-    }
-
-    /// `record` of every lane once all have started and none is detached: the same
-    /// operations with the selects by the active and started masks resolved (every
-    /// lane takes the new value), so the same bits with fewer instructions.
-    #[inline(always)]
-    fn record_warm(&mut self, rows: &LaneRows<N>) {
-        let (o, e1, t) = (rows.out, rows.x[0], F64x::splat(rows.t));
-        let (rho, u) = (o.rho, o.u);
-        let a = e1.abs();
-        let up = a.ge(self.j_peak * rho);
-        if up.any() {
-            self.j_peak = F64x::select(up, self.j_peak.max(a / rho), self.j_peak);
-        }
-        // max, not the select of `record` (the same value: |u| and the peak are >= +0,
-        // and a NaN |u| keeps the peak), which LLVM turns into a masked store, slow on
-        // AMD, once no other mask is involved.
-        self.peak_u = self.peak_u.max(u.abs());
-        let reach = self.reached.not().and(o.s.abs().le(self.eps));
-        self.reached = self.reached.or(reach);
-        self.reach_t = F64x::select(reach, t, self.reach_t);
-        for ((n, ns), sat) in self
-            .n
-            .iter_mut()
-            .zip(self.n_sat.iter_mut())
-            .zip(o.saturated.0)
-        {
-            *n += 1;
-            *ns += sat & 1;
-        }
-        self.last_sat = o.saturated;
-        let sq = e1 * e1;
-        let v = a - rho;
-        let h = F64x::splat(0.5) * (t - self.prev_t);
-        let pu = self.prev_u;
-        self.j_u = self.j_u + h * (pu * pu + u * u);
-        self.iae = self.iae + h * (self.prev_a + a);
-        self.ise = self.ise + h * (self.prev_sq + sq);
-        self.tv = self.tv + (u - pu).abs();
-        let cold = v.ge(F64x::splat(0.0)).or(self.open);
-        if cold.any() {
-            self.outside(rows.t, v, cold, Mask::splat(false));
-        }
-        self.prev_t = t;
-        self.prev_a = a;
-        self.prev_sq = sq;
-        self.prev_u = u;
-        self.prev_v = v;
     }
 
     /// The envelope's part of the rows at or outside it (and the first back inside),
@@ -349,15 +285,6 @@ impl<const N: usize> LaneRecorder<N> for LaneMetrics<N> {
         self.prev_sq = F64x::select(act, sq, self.prev_sq);
         self.prev_u = F64x::select(act, u, self.prev_u);
         self.prev_v = F64x::select(act, v, self.prev_v);
-        self.warm = self.started.all() && !self.detached.any();
-    }
-    #[inline(always)]
-    fn record_all(&mut self, rows: &LaneRows<N>) {
-        if self.warm {
-            self.record_warm(rows);
-        } else {
-            self.record(rows, Mask::splat(true));
-        }
     }
     fn exit(&mut self, l: usize, exit: &Exit) {
         if let Some(a) = self.detach(l) {
