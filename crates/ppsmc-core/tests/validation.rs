@@ -493,8 +493,8 @@ fn measurement_checks<T: Real>() {
                 );
             }
         }
-        // Finite fields whose sum overflows: finite inputs (the fast test's sum is
-        // infinite, the exact test decides).
+        // Finite fields whose sum overflows are finite input: the finiteness test must
+        // look at each field, not at their sum (which is infinite here).
         let big = Measurement {
             f: T::max_value(),
             g: T::max_value(),
