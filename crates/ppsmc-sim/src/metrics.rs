@@ -196,9 +196,20 @@ impl Recorder for MetricsAcc {
             self.tv += (r.u - pu).abs();
             // Rows strictly inside after a row strictly inside add nothing outside
             // (J_viol and the time outside grow by exactly 0 there); a previous row
-            // strictly outside (v > 0) left a violation interval open.
+            // strictly outside (v > 0) left a violation interval open. A row strictly
+            // outside after one strictly outside (the exit past) is `outside`'s case
+            // (true, true), inline: the interval's end moves, prev_v > 0 and v > 0 are
+            // their own max(0, .), the time outside grows by the whole step.
             if v >= 0.0 || self.open_violation.is_some() {
-                self.outside(r.t, v, Some(r.t - pt));
+                match &mut self.open_violation {
+                    Some(iv) if v > 0.0 => {
+                        iv[1] = r.t;
+                        let dt = r.t - pt;
+                        self.m.j_viol += 0.5 * dt * (self.prev_v + v);
+                        self.m.time_outside += dt;
+                    }
+                    _ => self.outside(r.t, v, Some(r.t - pt)),
+                }
             }
         } else {
             self.started = true;

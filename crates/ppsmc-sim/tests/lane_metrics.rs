@@ -27,19 +27,29 @@ fn mask(rng: &mut ChaCha8Rng, p: f64) -> Mask<N> {
 }
 
 /// One random sequence of calls; `regular`: every lane recorded from the first call
-/// until it ends (the simulator's pattern), else lanes come and go at random.
-fn compare(seed: u64, regular: bool) {
+/// until it ends (the simulator's pattern), else lanes come and go at random; `walk`:
+/// |e1|/rho a random walk per lane (long stretches outside the envelope, entered and
+/// left many times), else drawn afresh at every row.
+fn compare(seed: u64, regular: bool, walk: bool) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let eps = [0.01, 0.02, 0.05, 0.1];
     let mut soa = LaneMetrics::<N>::new(eps);
     let mut one: Vec<MetricsAcc> = eps.iter().map(|&e| MetricsAcc::new(e)).collect();
     let mut ended = [false; N];
     let dt = 1e-3;
+    let mut walked = lanes(&mut rng, 0.8, 1.2);
     for k in 0..400 {
         let t = k as f64 * dt;
         let rho = lanes(&mut rng, 0.5, 1.0);
         // |e1| up to 1.2 rho: some rows outside the envelope.
-        let ratio = lanes(&mut rng, -1.2, 1.2);
+        let ratio = if walk {
+            walked = (walked + lanes(&mut rng, -0.05, 0.05))
+                .max(F64x::splat(0.7))
+                .min(F64x::splat(1.3));
+            walked
+        } else {
+            lanes(&mut rng, -1.2, 1.2)
+        };
         let x = [ratio * rho, lanes(&mut rng, -1.0, 1.0)];
         let u = lanes(&mut rng, -5.0, 5.0);
         let out = LaneOutput {
@@ -110,7 +120,9 @@ fn compare(seed: u64, regular: bool) {
 #[test]
 fn lane_metrics_equal_scalar_accumulators_for_any_caller() {
     for seed in 0..40 {
-        compare(seed, true);
-        compare(seed, false);
+        for walk in [false, true] {
+            compare(seed, true, walk);
+            compare(seed, false, walk);
+        }
     }
 }

@@ -145,8 +145,13 @@ pub struct LaneMetrics<const N: usize> {
     n: [u64; N],
     n_sat: [u64; N],
     last_sat: Mask<N>,
-    /// Lanes with a violation interval open (mirrors the scalar accumulator's).
+    /// Lanes with a violation interval open (mirrors the scalar accumulator's; its end
+    /// is the lane's `prev_t`).
     open: Mask<N>,
+    /// J_viol and the time outside per lane (the scalar accumulator's copies are
+    /// brought up to date before each call of its `outside` and on detaching).
+    j_viol: F64x<N>,
+    t_out: F64x<N>,
 }
 
 impl<const N: usize> LaneMetrics<N> {
@@ -177,6 +182,8 @@ impl<const N: usize> LaneMetrics<N> {
             n_sat: [0; N],
             last_sat: no,
             open: no,
+            j_viol: z,
+            t_out: z,
         }
     }
 
@@ -202,6 +209,21 @@ impl<const N: usize> LaneMetrics<N> {
         a.n = self.n.get(l).copied().unwrap_or(0);
         a.n_sat = self.n_sat.get(l).copied().unwrap_or(0);
         a.last_saturated = self.last_sat.test(l);
+        self.sync_outside(l);
+    }
+
+    /// Brings lane l's scalar accumulator's outside state up to date: J_viol, the time
+    /// outside, and the open interval's end (the last row's t, as `MetricsAcc::outside`
+    /// left it or a steady row outside would have).
+    fn sync_outside(&mut self, l: usize) {
+        let Some(a) = self.accs.get_mut(l) else {
+            return;
+        };
+        a.m.j_viol = self.j_viol.lane(l);
+        a.m.time_outside = self.t_out.lane(l);
+        if let Some(iv) = &mut a.open_violation {
+            iv[1] = self.prev_t.lane(l);
+        }
     }
 
     /// Detaches lane l: its scalar accumulator takes over.
@@ -221,18 +243,26 @@ impl<const N: usize> LaneMetrics<N> {
         self.accs.map(MetricsAcc::finish)
     }
 
-    /// The envelope's part of the rows at or outside it (and the first back inside),
-    /// per lane through the scalar accumulator (`MetricsAcc::outside`).
+    /// The envelope's part of the rows where it changes (the first at or outside it, the
+    /// first back inside), per lane through the scalar accumulator
+    /// (`MetricsAcc::outside`).
     #[cold]
     #[inline(never)]
     fn outside(&mut self, t: f64, v: F64x<N>, cold: Mask<N>, fresh: Mask<N>) {
-        for (l, a) in self.accs.iter_mut().enumerate() {
-            if cold.test(l) {
-                a.prev_v = self.prev_v.lane(l);
-                let h = (!fresh.test(l)).then(|| t - self.prev_t.lane(l));
-                a.outside(t, v.lane(l), h);
-                self.open.set(l, a.open_violation.is_some());
+        for l in 0..N {
+            if !cold.test(l) {
+                continue;
             }
+            self.sync_outside(l);
+            let Some(a) = self.accs.get_mut(l) else {
+                continue;
+            };
+            a.prev_v = self.prev_v.lane(l);
+            let h = (!fresh.test(l)).then(|| t - self.prev_t.lane(l));
+            a.outside(t, v.lane(l), h);
+            self.open.set(l, a.open_violation.is_some());
+            self.j_viol.set(l, a.m.j_viol);
+            self.t_out.set(l, a.m.time_outside);
         }
     }
 }
@@ -273,8 +303,23 @@ impl<const N: usize> LaneRecorder<N> for LaneMetrics<N> {
         self.ise = F64x::select(st, self.ise + h * (self.prev_sq + sq), self.ise);
         self.tv = F64x::select(st, self.tv + (u - pu).abs(), self.tv);
         let fresh = act.and(self.started.not());
-        let out = v.ge(F64x::splat(0.0));
-        let cold = st.and(out.or(self.open)).or(fresh.and(out));
+        let zero = F64x::splat(0.0);
+        let out = v.ge(zero);
+        // A row strictly outside after one strictly outside (the interval open, the exit
+        // past) only extends the interval (its end is prev_t) and adds to J_viol and the
+        // time outside: `MetricsAcc::outside`'s operations for that case, in lanes.
+        // Skipped while no lane has an interval open (runs inside the envelope).
+        let mut steady = Mask::splat(false);
+        if self.open.any() {
+            steady = st.and(self.open).and(v.gt(zero));
+            let dt = t - self.prev_t;
+            self.j_viol = F64x::select(steady, self.j_viol + h * (self.prev_v + v), self.j_viol);
+            self.t_out = F64x::select(steady, self.t_out + dt, self.t_out);
+        }
+        let cold = st
+            .and(out.or(self.open))
+            .and(steady.not())
+            .or(fresh.and(out));
         if cold.any() {
             self.outside(rows.t, v, cold, fresh);
         }
