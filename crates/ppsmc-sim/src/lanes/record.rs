@@ -231,6 +231,9 @@ impl<const N: usize> LaneMetrics<N> {
         if !self.detached.test(l) {
             self.sync(l);
             self.detached.set(l, true);
+            // The scalar accumulator holds the interval now; a stale bit would keep the
+            // steady-outside path of `record` running for the rest of the batch.
+            self.open.set(l, false);
         }
         self.accs.get_mut(l)
     }
