@@ -243,12 +243,33 @@ const EXP_TAYLOR_Q: [f64; 12] = [
 /// ln 2 split in two so that n ln2_hi is exact; e^r by [`EXP_TAYLOR_Q`]; times 2^n,
 /// built from its bits (|n| <= 1022 for |x| < 708). For |x| >= 708 (overflow to +inf,
 /// the subnormal range) and NaN, the library's `exp`.
+///
+/// For |x| < [`EXP_SMALL`] the reduction is skipped ([`exp_small`]): there n = 0, so it
+/// gives the same bits without the reduction's four dependent operations and the
+/// final product by 2^n, which sit on the barrier law's critical path (xi -> e^{xi^2}
+/// -> u; xi^2 < 0.23 in erfinv's central range).
 #[inline(always)]
 pub(crate) fn exp(x: f64) -> f64 {
+    if x.abs() < EXP_SMALL {
+        return exp_small(x);
+    }
     if !(x.abs() < 708.0) {
         return exp_far(x);
     }
     exp_near(x)
+}
+
+/// The bound below which [`exp_near`]'s reduction is the identity: for |x| < 0.34,
+/// |x log2(e)| < 0.491, so kf = x log2(e) + 1.5 2^52 rounds to 1.5 2^52, n = 0,
+/// r = (x - 0 ln2_hi) - 0 ln2_lo = x exactly, and the result is multiplied by 2^0 = 1.
+pub(crate) const EXP_SMALL: f64 = 0.34;
+
+/// [`exp_near`] for |x| < [`EXP_SMALL`] (no test), for f64 and lanes alike: the same
+/// operations with the reduction's exact identities left out, so the same bits
+/// (tested bit for bit against [`exp_near`] below).
+#[inline(always)]
+pub(crate) fn exp_small<A: Arith>(x: A) -> A {
+    A::splat(1.0) + (x + (x * x) * estrin(x, &EXP_TAYLOR_Q))
 }
 
 /// [`exp`] for |x| < 708 (no test), for f64 and lanes alike: x = n ln 2 + r with
@@ -273,6 +294,10 @@ pub(crate) fn exp_near<A: Arith>(x: A) -> A {
 /// with |x| >= 708 or NaN (one call each, rare).
 #[inline(always)]
 pub(crate) fn exp_lanes<const N: usize>(x: F64x<N>) -> F64x<N> {
+    // Every lane below EXP_SMALL (NaN is not): the reduction is the identity in each.
+    if !x.abs().lt(F64x::splat(EXP_SMALL)).not().any() {
+        return exp_small(x);
+    }
     let far = x.abs().lt(F64x::splat(708.0)).not();
     let mut y = exp_near(F64x::select(far, F64x::splat(0.0), x));
     if far.any() {
@@ -549,3 +574,65 @@ const GD: [f64; 7] = [
     0.161809290887904476097e-8,
     0.231558608310259605225e-11,
 ];
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use std::vec::Vec;
+
+    /// Arguments below EXP_SMALL in magnitude: a grid, the edges and random bits.
+    fn small_args() -> impl Iterator<Item = f64> {
+        let edge = EXP_SMALL * (1.0 - f64::EPSILON);
+        let grid = (-200_000..=200_000).map(move |i| f64::from(i) * (edge / 200_000.0));
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let random = core::iter::repeat_with(move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let unit = (state >> 11) as f64 / (1u64 << 53) as f64;
+            // log-uniform magnitude from 2^-60 to EXP_SMALL, either sign.
+            let mag = edge * libm::exp2(-60.0 * unit);
+            if state & 1 == 0 { mag } else { -mag }
+        })
+        .take(200_000);
+        let special = [0.0, -0.0, f64::MIN_POSITIVE, 5e-324, -5e-324, edge, -edge];
+        grid.chain(random).chain(special)
+    }
+
+    #[test]
+    fn exp_small_gives_exp_near_bits() {
+        let mut n = 0;
+        for x in small_args() {
+            assert_eq!(exp_small(x).to_bits(), exp_near(x).to_bits(), "x = {x:e}");
+            assert_eq!(exp(x).to_bits(), exp_near(x).to_bits(), "x = {x:e}");
+            n += 1;
+        }
+        assert!(n > 400_000);
+        // The reduction's n is 0 up to the bound and 1 from ln(2)/2 on (the bound has
+        // room to spare, and the test above would see a wrong bound).
+        let n_of = |x: f64| (x * core::f64::consts::LOG2_E + SHIFT) - SHIFT;
+        assert_eq!(n_of(EXP_SMALL), 0.0);
+        assert_eq!(n_of(-EXP_SMALL), 0.0);
+        assert_eq!(n_of(0.35), 1.0);
+    }
+
+    #[test]
+    fn exp_lanes_short_path_gives_scalar_bits() {
+        let args: Vec<f64> = small_args().collect();
+        for chunk in args.chunks_exact(8) {
+            let x = F64x::<8>(chunk.try_into().unwrap());
+            let y = exp_lanes(x);
+            for (l, xl) in chunk.iter().enumerate() {
+                assert_eq!(y.lane(l).to_bits(), exp(*xl).to_bits(), "x = {xl:e}");
+            }
+            // One lane past the bound takes the full path in every lane: the same bits.
+            let mut mixed = x;
+            mixed.set(3, 1.5);
+            let y = exp_lanes(mixed);
+            for l in 0..8 {
+                assert_eq!(y.lane(l).to_bits(), exp(mixed.lane(l)).to_bits());
+            }
+        }
+    }
+}
