@@ -245,9 +245,9 @@ const EXP_TAYLOR_Q: [f64; 12] = [
 /// the subnormal range) and NaN, the library's `exp`.
 ///
 /// For |x| < [`EXP_SMALL`] the reduction is skipped ([`exp_small`]): there n = 0, so it
-/// gives the same bits without the reduction's four dependent operations and the
-/// final product by 2^n, which sit on the barrier law's critical path (xi -> e^{xi^2}
-/// -> u; xi^2 < 0.23 in erfinv's central range).
+/// gives the same bits without the reduction (a chain of five dependent operations
+/// from x to r) and the final product by 2^n, which sat on the barrier law's critical
+/// path (xi -> e^{xi^2} -> u; xi^2 < 0.23 in erfinv's central range).
 #[inline(always)]
 pub(crate) fn exp(x: f64) -> f64 {
     if x.abs() < EXP_SMALL {
