@@ -295,7 +295,7 @@ pub(crate) fn exp_near<A: Arith>(x: A) -> A {
 #[inline(always)]
 pub(crate) fn exp_lanes<const N: usize>(x: F64x<N>) -> F64x<N> {
     // Every lane below EXP_SMALL (NaN is not): the reduction is the identity in each.
-    if !x.abs().lt(F64x::splat(EXP_SMALL)).not().any() {
+    if x.abs().lt(F64x::splat(EXP_SMALL)).all() {
         return exp_small(x);
     }
     let far = x.abs().lt(F64x::splat(708.0)).not();
@@ -579,21 +579,19 @@ const GD: [f64; 7] = [
 mod tests {
     extern crate std;
     use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
     use std::vec::Vec;
 
     /// Arguments below EXP_SMALL in magnitude: a grid, the edges and random bits.
     fn small_args() -> impl Iterator<Item = f64> {
         let edge = EXP_SMALL * (1.0 - f64::EPSILON);
         let grid = (-200_000..=200_000).map(move |i| f64::from(i) * (edge / 200_000.0));
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
         let random = core::iter::repeat_with(move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let unit = (state >> 11) as f64 / (1u64 << 53) as f64;
             // log-uniform magnitude from 2^-60 to EXP_SMALL, either sign.
-            let mag = edge * libm::exp2(-60.0 * unit);
-            if state & 1 == 0 { mag } else { -mag }
+            let mag = edge * libm::exp2(-60.0 * rng.random::<f64>());
+            if rng.random::<bool>() { mag } else { -mag }
         })
         .take(200_000);
         let special = [0.0, -0.0, f64::MIN_POSITIVE, 5e-324, -5e-324, edge, -edge];

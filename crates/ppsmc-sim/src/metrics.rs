@@ -188,7 +188,8 @@ impl Recorder for MetricsAcc {
         let v = a - r.rho;
         if self.started {
             let pt = self.prev_t;
-            let h = 0.5 * (r.t - pt);
+            let dt = r.t - pt;
+            let h = 0.5 * dt;
             let pu = self.prev_u;
             self.m.j_u += h * (pu * pu + r.u * r.u);
             self.m.iae += h * (self.prev_a + a);
@@ -204,11 +205,10 @@ impl Recorder for MetricsAcc {
                 match &mut self.open_violation {
                     Some(iv) if v > 0.0 => {
                         iv[1] = r.t;
-                        let dt = r.t - pt;
-                        self.m.j_viol += 0.5 * dt * (self.prev_v + v);
+                        self.m.j_viol += h * (self.prev_v + v);
                         self.m.time_outside += dt;
                     }
-                    _ => self.outside(r.t, v, Some(r.t - pt)),
+                    _ => self.outside(r.t, v, Some(dt)),
                 }
             }
         } else {

@@ -325,6 +325,11 @@ impl<const N: usize> Mask<N> {
     pub fn any(self) -> bool {
         self.0.iter().fold(0, |a, b| a | b) != 0
     }
+    /// Whether every lane is set.
+    #[inline(always)]
+    pub fn all(self) -> bool {
+        self.0.iter().fold(u64::MAX, |a, b| a & b) == u64::MAX
+    }
     /// Whether lane l is set (false past N).
     #[inline(always)]
     pub fn test(&self, l: usize) -> bool {

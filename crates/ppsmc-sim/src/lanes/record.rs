@@ -299,7 +299,8 @@ impl<const N: usize> LaneRecorder<N> for LaneMetrics<N> {
         let sq = e1 * e1;
         let v = a - rho;
         let st = act.and(self.started);
-        let h = F64x::splat(0.5) * (t - self.prev_t);
+        let dt = t - self.prev_t;
+        let h = F64x::splat(0.5) * dt;
         let pu = self.prev_u;
         self.j_u = F64x::select(st, self.j_u + h * (pu * pu + u * u), self.j_u);
         self.iae = F64x::select(st, self.iae + h * (self.prev_a + a), self.iae);
@@ -315,7 +316,6 @@ impl<const N: usize> LaneRecorder<N> for LaneMetrics<N> {
         let mut steady = Mask::splat(false);
         if self.open.any() {
             steady = st.and(self.open).and(v.gt(zero));
-            let dt = t - self.prev_t;
             self.j_viol = F64x::select(steady, self.j_viol + h * (self.prev_v + v), self.j_viol);
             self.t_out = F64x::select(steady, self.t_out + dt, self.t_out);
         }
