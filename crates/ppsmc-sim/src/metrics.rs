@@ -187,8 +187,7 @@ impl Recorder for MetricsAcc {
         let sq = r.e1 * r.e1;
         let v = a - r.rho;
         if self.started {
-            let pt = self.prev_t;
-            let dt = r.t - pt;
+            let dt = r.t - self.prev_t;
             let h = 0.5 * dt;
             let pu = self.prev_u;
             self.m.j_u += h * (pu * pu + r.u * r.u);
