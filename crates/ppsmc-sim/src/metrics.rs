@@ -161,6 +161,7 @@ impl MetricsAcc {
 }
 
 impl Recorder for MetricsAcc {
+    const WIDE: bool = true;
     #[inline(always)]
     fn record(&mut self, r: &Row) {
         let a = r.e1.abs();

@@ -411,6 +411,35 @@ where
     D: Disturbance,
     R: Recorder,
 {
+    let isa = if R::WIDE {
+        crate::lanes::dispatch::one_run_isa()
+    } else {
+        crate::lanes::Isa::Sse2
+    };
+    simulate_into_on(isa, plant, law, dist, x0, cfg, rec)
+}
+
+/// [`simulate_into`] with the one-run loop on instruction-set path `isa` for a recorder
+/// that opts in ([`Recorder::WIDE`]): [`Isa::Avx2`](crate::lanes::Isa::Avx2) or
+/// [`Isa::Avx512`](crate::lanes::Isa::Avx512) take the loop's AVX2 copy where the CPU
+/// has AVX2, any other path the baseline copy; the same bits either way (tests compare
+/// them). For tests and benchmarks; [`simulate_into`] picks
+/// [`one_run_isa`](crate::lanes::dispatch::one_run_isa).
+pub fn simulate_into_on<P, C, D, R>(
+    isa: crate::lanes::Isa,
+    plant: &P,
+    law: &C,
+    dist: &D,
+    x0: State,
+    cfg: &SimConfig,
+    rec: &mut R,
+) -> Stop
+where
+    P: Plant,
+    C: Controller<f64>,
+    D: Disturbance,
+    R: Recorder,
+{
     // Once per law of a `Law` (no match on the variant in the loop).
     law.visit(Loop {
         plant,
@@ -418,23 +447,43 @@ where
         x0,
         cfg,
         rec,
+        isa,
     })
 }
 
 /// The loop of [`simulate_into`], run with the concrete law ([`Controller::visit`]).
-struct Loop<'a, P, D, R> {
+pub(crate) struct Loop<'a, P, D, R> {
     plant: &'a P,
     dist: &'a D,
     x0: State,
     cfg: &'a SimConfig,
     rec: &'a mut R,
+    isa: crate::lanes::Isa,
 }
 
 impl<P: Plant, D: Disturbance, R: Recorder> LawVisitor<f64> for Loop<'_, P, D, R> {
     type Output = Stop;
     #[inline]
     fn visit<C: Controller<f64>>(self, law: &C) -> Stop {
-        // The integrator is a constant of each copy of the loop (no test per step).
+        // A recorder that opts in (`Recorder::WIDE`) may take the loop's AVX2 copy.
+        if R::WIDE
+            && matches!(
+                self.isa,
+                crate::lanes::Isa::Avx2 | crate::lanes::Isa::Avx512
+            )
+        {
+            return crate::lanes::dispatch::run_one(self, law);
+        }
+        self.run(law)
+    }
+}
+
+impl<P: Plant, D: Disturbance, R: Recorder> Loop<'_, P, D, R> {
+    /// The loop for this law; the integrator is a constant of each copy of the loop (no
+    /// test per step). Always inlined, so that a `#[target_feature]` caller compiles
+    /// the whole loop for its instruction set.
+    #[inline(always)]
+    pub(crate) fn run<C: Controller<f64>>(self, law: &C) -> Stop {
         if self.cfg.integrator == Integrator::Rk4 {
             run_loop::<true, P, C, D, R>(self, law)
         } else {
@@ -444,7 +493,7 @@ impl<P: Plant, D: Disturbance, R: Recorder> LawVisitor<f64> for Loop<'_, P, D, R
 }
 
 /// The closed loop of [`simulate_into`] for one concrete law and integrator (`RK4`).
-#[inline]
+#[inline(always)]
 fn run_loop<const RK4: bool, P, C, D, R>(lp: Loop<'_, P, D, R>, law: &C) -> Stop
 where
     P: Plant,
@@ -458,6 +507,7 @@ where
         x0,
         cfg,
         rec,
+        isa: _,
     } = lp;
     let n = cfg.steps();
     let dt = cfg.dt;

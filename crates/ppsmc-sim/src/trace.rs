@@ -71,6 +71,11 @@ impl Exit {
 /// the exit sample and the stop. Extend a recorder by composition: the pair `(A, B)`
 /// feeds both (e.g. `(MetricsAcc, MyProbe)`), so the metrics always see every sample.
 pub trait Recorder {
+    /// Whether the one-run loop feeding this recorder may take its AVX2 copy
+    /// ([`one_run_isa`](crate::lanes::dispatch::one_run_isa); the same bits). Off by
+    /// default: each recorder that opts in adds a second compiled copy of every loop it
+    /// is used with, so only the hot recorders of sweeps and benchmarks do.
+    const WIDE: bool = false;
     /// Takes one row.
     fn record(&mut self, row: &Row);
     /// Reserves room for `n` rows (a hint; the default does nothing).
@@ -85,6 +90,7 @@ pub trait Recorder {
 }
 
 impl<A: Recorder, B: Recorder> Recorder for (A, B) {
+    const WIDE: bool = A::WIDE && B::WIDE;
     #[inline]
     fn record(&mut self, row: &Row) {
         self.0.record(row);
@@ -105,6 +111,7 @@ impl<A: Recorder, B: Recorder> Recorder for (A, B) {
 }
 
 impl<R: Recorder + ?Sized> Recorder for &mut R {
+    const WIDE: bool = R::WIDE;
     #[inline]
     fn record(&mut self, row: &Row) {
         (**self).record(row);

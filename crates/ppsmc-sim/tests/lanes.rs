@@ -194,3 +194,65 @@ fn isa_names_are_checked() {
         assert_eq!(Isa::parse(i.name()).is_ok(), i.supported(), "{i:?}");
     }
 }
+
+/// The one-run loop's AVX2 copy (`Recorder::WIDE`, the online metrics) against its
+/// baseline copy, bit for bit: random runs of the three laws (a third of them leaving
+/// the envelope), Euler and RK4, with the disturbance as a `Signal` and as a `Sine`.
+#[test]
+fn the_one_run_loop_gives_the_same_bits_on_every_path() {
+    use ppsmc_sim::simulate::simulate_into_on;
+    let paths: Vec<Isa> = [Isa::Avx2, Isa::Avx512]
+        .into_iter()
+        .filter(|i| i.supported())
+        .collect();
+    if paths.is_empty() {
+        eprintln!("no AVX2 here: only the baseline copy of the one-run loop runs");
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let mut early = 0;
+    for kind in [LawKind::PpfAsWritten, LawKind::NonPpf, LawKind::PpfBarrier] {
+        for integrator in [Integrator::Euler, Integrator::Rk4] {
+            for i in 0..4 {
+                let run = random_run(&mut rng, kind, i % 2 == 0, i == 3).any();
+                let cfg = SimConfig {
+                    t_end: 1.5,
+                    dt: 1e-3,
+                    integrator,
+                };
+                let one = |isa: Isa, sine: bool| {
+                    let mut m = MetricsAcc::new(0.01);
+                    let stop = match run.signal.as_sine() {
+                        Some(s) if sine => {
+                            simulate_into_on(isa, &run.plant, &run.law, &s, run.x0, &cfg, &mut m)
+                        }
+                        _ => simulate_into_on(
+                            isa,
+                            &run.plant,
+                            &run.law,
+                            &run.signal,
+                            run.x0,
+                            &cfg,
+                            &mut m,
+                        ),
+                    };
+                    (format!("{:?} {stop:?}", m.finish()), stop.completed())
+                };
+                for sine in [false, true] {
+                    let (want, done) = one(Isa::Sse2, sine);
+                    early += usize::from(!done);
+                    for &isa in &paths {
+                        assert_eq!(
+                            one(isa, sine).0,
+                            want,
+                            "{kind:?} {integrator:?} {isa:?} run {i}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        early > 0,
+        "no run left the envelope: the test misses the early stops"
+    );
+}

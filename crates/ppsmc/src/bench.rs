@@ -26,6 +26,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use ppsmc_sim::lanes::dispatch::one_run_isa;
 use ppsmc_sim::lanes::{Batch, Isa, LaneMetrics, LaneRun, LaneSignal, simulate_lanes_into};
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
@@ -197,6 +198,15 @@ fn lane_batch<const N: usize>(b: &Bench, isa: Isa) -> f64 {
     rec.finish().into_iter().map(|m| m.j_u).sum()
 }
 
+/// The one-run loop's path: `scalar` (baseline x86-64) or `scalar-avx2` (the same loop
+/// compiled for AVX2, [`one_run_isa`]).
+fn one_run_label() -> &'static str {
+    match one_run_isa() {
+        Isa::Avx2 | Isa::Avx512 => "scalar-avx2",
+        Isa::Scalar | Isa::Sse2 => "scalar",
+    }
+}
+
 /// The cases of one law: the scalar loop and the lanes (4 and 8), one thread and all.
 fn law_cases(b: &Bench, name: &str, batch: usize, effort: Effort, isa: Isa) -> Vec<Case> {
     let threads = rayon::current_num_threads().max(1);
@@ -206,7 +216,7 @@ fn law_cases(b: &Bench, name: &str, batch: usize, effort: Effort, isa: Isa) -> V
     let l4 = || lane_batch::<4>(b, isa);
     let l8 = || lane_batch::<8>(b, isa);
     let variants: [(usize, &'static str, &(dyn Fn() -> f64 + Sync)); 3] = [
-        (1, "scalar", &scalar),
+        (1, one_run_label(), &scalar),
         (4, isa.name(), &l4),
         (8, isa.name(), &l8),
     ];

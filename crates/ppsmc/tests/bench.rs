@@ -42,7 +42,7 @@ fn bench_json_has_every_case_with_consistent_figures() {
         let isa = c["isa"].as_str().unwrap();
         assert_eq!(
             lanes == 1,
-            isa == "scalar",
+            isa.starts_with("scalar"),
             "{name} {law}: lanes {lanes} on {isa}"
         );
         let ns = c["ns_per_step"].as_f64().unwrap();

@@ -155,3 +155,52 @@ fn run_avx2<const N: usize, R: LaneRecorder<N>>(batch: &Batch<N>, rec: &mut R) -
 fn run_avx512<const N: usize, R: LaneRecorder<N>>(batch: &Batch<N>, rec: &mut R) -> [Stop; N] {
     run_batch(batch, rec)
 }
+
+/// The instruction set of the one-run loop ([`crate::simulate::simulate_into`]) for the
+/// recorders that opt in ([`Recorder::WIDE`], such as the online metrics): AVX2 where
+/// [`Isa::from_env`] picks AVX2 or AVX-512F (no fused multiply-add: the same IEEE
+/// operations, so the same bits), else the baseline ([`Isa::Sse2`]). Scalar code gains
+/// from AVX2 its three-operand instructions (no register copies: about 15 % fewer
+/// instructions per step), not wider vectors. `PPSMC_ISA=scalar` or `sse2` forces the
+/// baseline; an unknown or unsupported `PPSMC_ISA` (an error where lanes are asked
+/// for) leaves the detected path. Read once per process.
+pub fn one_run_isa() -> Isa {
+    static ONE_RUN: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+    *ONE_RUN.get_or_init(|| {
+        let isa = Isa::from_env().unwrap_or_else(|_| Isa::detect());
+        match isa {
+            Isa::Avx2 | Isa::Avx512 => Isa::Avx2,
+            Isa::Scalar | Isa::Sse2 => Isa::Sse2,
+        }
+    })
+}
+
+/// The one-run loop's AVX2 copy where the CPU has AVX2, else the baseline copy (the
+/// caller asked for AVX2 or AVX-512F).
+#[inline]
+pub(crate) fn run_one<P, C, D, R>(lp: crate::simulate::Loop<'_, P, D, R>, law: &C) -> Stop
+where
+    P: crate::plant::Plant,
+    C: ppsmc_core::law::Controller<f64>,
+    D: crate::disturbance::Disturbance,
+    R: Recorder,
+{
+    #[cfg(target_arch = "x86_64")]
+    if Isa::Avx2.supported() {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { run_one_avx2(lp, law) };
+    }
+    lp.run(law)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_one_avx2<P, C, D, R>(lp: crate::simulate::Loop<'_, P, D, R>, law: &C) -> Stop
+where
+    P: crate::plant::Plant,
+    C: ppsmc_core::law::Controller<f64>,
+    D: crate::disturbance::Disturbance,
+    R: Recorder,
+{
+    lp.run(law)
+}
