@@ -196,8 +196,9 @@ fn isa_names_are_checked() {
 }
 
 /// The one-run loop's AVX2 copy (`Recorder::WIDE`, the online metrics) against its
-/// baseline copy, bit for bit: random runs of the three laws (a third of them leaving
-/// the envelope), Euler and RK4, with the disturbance as a `Signal` and as a `Sine`.
+/// baseline copy, bit for bit: random runs of the three laws (one in four started near
+/// the boundary and driven out, so that some stop early), Euler and RK4, with the
+/// disturbance as a `Signal` and as a `Sine`.
 #[test]
 fn the_one_run_loop_gives_the_same_bits_on_every_path() {
     use ppsmc_sim::simulate::simulate_into_on;
