@@ -411,11 +411,9 @@ where
     D: Disturbance,
     R: Recorder,
 {
-    let isa = if R::WIDE {
-        crate::lanes::dispatch::one_run_isa()
-    } else {
-        crate::lanes::Isa::Sse2
-    };
+    // The path matters only to recorders that opt in (`Recorder::WIDE`, tested in the
+    // visitor); reading it is one atomic load per run.
+    let isa = crate::lanes::dispatch::one_run_isa();
     simulate_into_on(isa, plant, law, dist, x0, cfg, rec)
 }
 
