@@ -130,7 +130,7 @@ fn check<const N: usize>(seed: u64, kind: LawKind, sign: u8, gauss: bool, sat: b
                 0 => m.g.set(l, 1e-12),
                 1 => m.e2.set(l, f64::NAN),
                 2 => m.f.set(l, f64::INFINITY),
-                // An input gain other than 1 (u = num (1/g) on both sides) half the time.
+                // An input gain other than 1 half the time, so that u = num / g is compared too.
                 3..100 => m.g.set(l, rng.random_range(0.2..5.0)),
                 _ => {}
             }
