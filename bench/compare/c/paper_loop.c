@@ -10,9 +10,10 @@
  * decay factor re-anchored every 64 steps, the sine by rotation re-anchored every 64
  * steps, the kernels of ppsmc-core for xi (statrs' rational approximations in Estrin's
  * form) and chi's exponential, the Gaussian gain's polynomial in Estrin's form, the
- * plant's (f + d) + g u, glibc's pow, log and exp where ppsmc calls them), so the metrics can be compared with ppsmc's to the last digits. What is left
- * out is only what ppsmc carries for generality: the Result plumbing, the finiteness
- * checks, the row of diagnostics, the dispatch over plants, signals and laws.
+ * plant's Euler step (e2 + dt (f + d)) + (dt g) u, glibc's pow, log and exp where ppsmc
+ * calls them), so the metrics can be compared with ppsmc's to the last digits. What is
+ * left out is only what ppsmc carries for generality: the Result plumbing, the
+ * finiteness checks, the row of diagnostics, the dispatch over plants, signals and laws.
  *
  *   scalar: one run at a time.
  *   batch:  8 runs stepped together as arrays (structure of arrays, one loop over the
@@ -239,9 +240,10 @@ static struct metrics run_scalar(enum law law, const struct consts *k) {
         }
         pt = t; pa = a; psq = sq; pu = u; pv = v;
         if (j == NSTEPS) break;
-        /* Euler with u held; then d(t_{j+1}) by rotation, exact every 64 steps. */
+        /* Euler with u held, u last (ppsmc_sim::plant::Plant::euler_of); then d(t_{j+1})
+         * by rotation, exact every 64 steps. */
         double e1n = e1 + DT * e2;
-        e2 = e2 + DT * ((f + d) + 1.0 * u);
+        e2 = (e2 + DT * (f + d)) + (DT * 1.0) * u;
         e1 = e1n;
         d = next_d(k, j + 1, &s_sin, &c_sin);
     }
@@ -314,7 +316,7 @@ static void run_batch(enum law law, const struct consts *k, struct metrics out[L
         for (int i = 0; i < LANES; i++) {
             double f = k->fa * e2[i] - k->fb * e1[i];
             double e1n = e1[i] + DT * e2[i];
-            e2[i] = e2[i] + DT * ((f + d) + 1.0 * u[i]);
+            e2[i] = (e2[i] + DT * (f + d)) + (DT * 1.0) * u[i];
             e1[i] = e1n;
         }
         d = next_d(k, j + 1, &s_sin, &c_sin);

@@ -294,8 +294,8 @@ def test_law_matches_the_scenario_run():
         o = law.step(t, e1, e2, f, 1.0)
         assert o.u == tr["u"][k] and e1 == tr["e1"][k]
         d = tr["d"][k]  # the engine's sine on the grid (0.25 sin(10 t), to the last bit)
-        # The engine's plant adds the command last: e2' = (f + d) + g u.
-        e1, e2 = e1 + dt * e2, e2 + dt * ((f + d) + o.u)
+        # The engine's Euler step adds the command last: (e2 + dt (f + d)) + (dt g) u.
+        e1, e2 = e1 + dt * e2, (e2 + dt * (f + d)) + (dt * 1.0) * o.u
 
 
 def test_law_errors():

@@ -35,12 +35,25 @@ pub trait Plant {
     }
     /// [`Plant::deriv`] from the model (f, g) = [`Plant::model`] at x, already known
     /// (the simulation loop evaluates the model once per step, for the law and for the
-    /// step). The dynamics follow from the model: override neither method.
+    /// step). The dynamics follow from the model: override none of these methods.
     #[inline(always)]
     fn deriv_of(&self, x: &State, (f, g): (f64, f64), u: f64, d: f64) -> State {
         match self.order() {
             Order::First => [(f + d) + g * u, 0.0],
             Order::Second => [x[1], (f + d) + g * u],
+        }
+    }
+    /// One forward-Euler step of length dt from x with u and d held, the model (f, g)
+    /// at x known: x + dt ((f + d) + g u), rounded as (x + dt (f + d)) + (dt g) u in the
+    /// component u drives. The command is the last value of a step to be known, so the
+    /// next state waits for one product and one sum after it, not a sum, a product and a
+    /// sum (the loop's dependency chain e2 -> s -> u -> e2 is what bounds one run's
+    /// speed). The same Euler step as `x + dt x'`, within a rounding of each operand.
+    #[inline(always)]
+    fn euler_of(&self, x: &State, (f, g): (f64, f64), u: f64, d: f64, dt: f64) -> State {
+        match self.order() {
+            Order::First => [(x[0] + dt * (f + d)) + (dt * g) * u, 0.0],
+            Order::Second => [x[0] + dt * x[1], (x[1] + dt * (f + d)) + (dt * g) * u],
         }
     }
 }

@@ -301,7 +301,7 @@ pub fn advance<P: Plant, D: Disturbance>(
 /// One Euler step with u and d held.
 #[inline(always)]
 fn euler_step<P: Plant>(plant: &P, t: f64, x: &State, u: f64, d: f64, dt: f64) -> State {
-    add(x, dt, &plant.deriv(t, x, u, d))
+    plant.euler_of(x, plant.model(t, x), u, d, dt)
 }
 
 /// One RK4 step with u held; d = [d(t), d(t + dt/2), d(t + dt)].
@@ -385,13 +385,13 @@ fn step_plant_from<P: Plant, G: GridSignal>(
     d_grid: &mut G,
     dt: f64,
 ) -> (State, f64) {
-    let k1 = plant.deriv_of(x, model, u, d);
     if rk4 {
+        let k1 = plant.deriv_of(x, model, u, d);
         let d_mid = d_grid.next_value();
         let d_end = d_grid.next_value();
         (rk4_from(plant, t, x, k1, u, [d_mid, d_end], dt), d_end)
     } else {
-        (add(x, dt, &k1), d_grid.next_value())
+        (plant.euler_of(x, model, u, d, dt), d_grid.next_value())
     }
 }
 

@@ -10,7 +10,8 @@
 //!
 //! Each lane follows [`simulate_into`](crate::simulate::simulate_into)'s loop operation
 //! for operation (the measurement, the law through [`LaneLaw`], the plant's
-//! (f + d) + g u, the integrator, the disturbance grid with its rotation and anchors),
+//! (f + d) + g u, the integrator (Euler's step as `Plant::euler_of`, the command last),
+//! the disturbance grid with its rotation and anchors),
 //! and its rows go to its own [`Recorder`] exactly as the scalar loop sends them, so
 //! every lane's [`Metrics`](crate::metrics::Metrics) and [`Stop`] are the scalar loop's
 //! bits (tests/lanes.rs).
@@ -403,7 +404,9 @@ impl<const N: usize> Batch<N> {
             ];
             (x1, d_end)
         } else {
-            (add(x, dt, &self.deriv(x, u, d)), grid.next_value())
+            // Plant::euler_of with g = 1: (e2 + dt (f + d)) + (dt 1) u, dt 1 = dt.
+            let x1 = [x[0] + dt * x[1], (x[1] + dt * (self.f(x) + d)) + dt * u];
+            (x1, grid.next_value())
         }
     }
 }

@@ -99,7 +99,10 @@ fn deriv<B: RigidBody<f64, N> + ?Sized, const N: usize>(
     Some((x.1, acceleration(body, &x.0, &x.1, &f)?))
 }
 
-/// One forward-Euler step with tau and d held.
+/// One forward-Euler step with tau and d held: q + dt q', and q' + dt q'' with the
+/// torque's part of q'' added last, (q' + dt M^-1 (d - C q' - G)) + dt M^-1 tau, as the
+/// scalar simulator adds the command last (`Plant::euler_of`); so a decoupled robot is
+/// N scalar loops bit for bit (tests/robot_decoupled.rs).
 pub fn euler_step<B: RigidBody<f64, N> + ?Sized, const N: usize>(
     body: &B,
     x: &JointVec<N>,
@@ -107,7 +110,16 @@ pub fn euler_step<B: RigidBody<f64, N> + ?Sized, const N: usize>(
     d: &[f64; N],
     dt: f64,
 ) -> Option<JointVec<N>> {
-    Some(add(x, dt, &deriv(body, x, tau, d)?))
+    let drift = acceleration(body, &x.0, &x.1, d)?;
+    let by_tau = cholesky_solve(&body.mass(&x.0), tau)?;
+    let mut out = *x;
+    for (o, v) in out.0.iter_mut().zip(&x.1) {
+        *o += dt * v;
+    }
+    for (o, (a, b)) in out.1.iter_mut().zip(drift.iter().zip(&by_tau)) {
+        *o = (*o + dt * a) + dt * b;
+    }
+    Some(out)
 }
 
 /// One classical RK4 step with tau held; `d` = [d(t), d(t + dt/2), d(t + dt)] per
