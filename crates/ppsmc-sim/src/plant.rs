@@ -48,7 +48,7 @@ pub trait Plant {
     /// component u drives. The command is the last value of a step to be known, so the
     /// next state waits for one product and one sum after it, not a sum, a product and a
     /// sum (the loop's dependency chain e2 -> s -> u -> e2 is what bounds one run's
-    /// speed). The same Euler step as `x + dt x'`, within a rounding of each operand.
+    /// speed). Mathematically x + dt x'; only the last bits of the rounding differ.
     #[inline(always)]
     fn euler_of(&self, x: &State, (f, g): (f64, f64), u: f64, d: f64, dt: f64) -> State {
         match self.order() {
