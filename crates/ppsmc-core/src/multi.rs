@@ -107,22 +107,27 @@ pub fn cholesky<T: Real, const N: usize>(m: &[[T; N]; N]) -> Option<[[T; N]; N]>
 /// x with M x = b for symmetric positive definite M (Cholesky, then forward and back
 /// substitution); `None` when M is not positive definite.
 pub fn cholesky_solve<T: Real, const N: usize>(m: &[[T; N]; N], b: &[T; N]) -> Option<[T; N]> {
-    let l = cholesky(m)?;
+    factored_solve(&cholesky(m)?, b)
+}
+
+/// x with L L^T x = b for a Cholesky factor L from [`cholesky`] (forward and back
+/// substitution), so that one factorisation serves several right-hand sides.
+pub fn factored_solve<T: Real, const N: usize>(l: &[[T; N]; N], b: &[T; N]) -> Option<[T; N]> {
     let mut y = [T::zero(); N];
     for i in 0..N {
         let mut s = *b.get(i)?;
         for k in 0..i {
-            s = s - at(&l, i, k) * *y.get(k)?;
+            s = s - at(l, i, k) * *y.get(k)?;
         }
-        *y.get_mut(i)? = s / at(&l, i, i);
+        *y.get_mut(i)? = s / at(l, i, i);
     }
     let mut x = [T::zero(); N];
     for i in (0..N).rev() {
         let mut s = *y.get(i)?;
         for k in i + 1..N {
-            s = s - at(&l, k, i) * *x.get(k)?;
+            s = s - at(l, k, i) * *x.get(k)?;
         }
-        *x.get_mut(i)? = s / at(&l, i, i);
+        *x.get_mut(i)? = s / at(l, i, i);
     }
     Some(x)
 }

@@ -14,7 +14,7 @@ pub use ppsmc_core::multi::RigidBody;
 pub use quad::{QuadrotorAttitude, QuadrotorParams};
 pub use run::{JointRecorder, RobotStop, simulate_robot_into};
 
-use ppsmc_core::multi::cholesky_solve;
+use ppsmc_core::multi::{cholesky, cholesky_solve, factored_solve};
 
 /// A parameter of a robot model that breaks a rule.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -59,13 +59,24 @@ pub fn acceleration<B: RigidBody<f64, N> + ?Sized, const N: usize>(
     qd: &[f64; N],
     f: &[f64; N],
 ) -> Option<[f64; N]> {
+    cholesky_solve(&body.mass(q), &net_force(body, q, qd, f))
+}
+
+/// f - C(q, q') q' - G(q), the right-hand side of [`acceleration`].
+#[inline]
+fn net_force<B: RigidBody<f64, N> + ?Sized, const N: usize>(
+    body: &B,
+    q: &[f64; N],
+    qd: &[f64; N],
+    f: &[f64; N],
+) -> [f64; N] {
     let c = body.coriolis(q, qd);
     let g = body.gravity(q);
     let mut b = [0.0; N];
     for (bi, ((fi, ci), gi)) in b.iter_mut().zip(f.iter().zip(&c).zip(&g)) {
         *bi = fi - ci - gi;
     }
-    cholesky_solve(&body.mass(q), &b)
+    b
 }
 
 /// A state (q, q').
@@ -110,8 +121,10 @@ pub fn euler_step<B: RigidBody<f64, N> + ?Sized, const N: usize>(
     d: &[f64; N],
     dt: f64,
 ) -> Option<JointVec<N>> {
-    let drift = acceleration(body, &x.0, &x.1, d)?;
-    let by_tau = cholesky_solve(&body.mass(&x.0), tau)?;
+    // One factorisation of M(q) for both parts (the bits of two `cholesky_solve`s).
+    let l = cholesky(&body.mass(&x.0))?;
+    let drift = factored_solve(&l, &net_force(body, &x.0, &x.1, d))?;
+    let by_tau = factored_solve(&l, tau)?;
     let mut out = *x;
     for (o, v) in out.0.iter_mut().zip(&x.1) {
         *o += dt * v;
