@@ -340,7 +340,8 @@ static int cmp(const void *a, const void *b) {
 
 int main(int argc, char **argv) {
     if (argc < 4) {
-        fprintf(stderr, "usage: %s scalar|batch non_ppf|ppf_as_written|ppf_barrier RUNS\n", argv[0]);
+        fprintf(stderr, "usage: %s scalar|batch non_ppf|ppf_as_written|ppf_barrier RUNS [fixed]\n",
+                argv[0]);
         return 2;
     }
     int batch = strcmp(argv[1], "batch") == 0;
@@ -358,8 +359,11 @@ int main(int argc, char **argv) {
      * run-step; at most RUNS runs (or batches of 8) per repeat. */
     enum { REPEATS = 51 };
     double per[REPEATS];
+    /* `fixed`: exactly RUNS runs (or batches of 8) and nothing else, so that a caller
+     * can time the whole process, as it times paper_runs doing the same work. */
+    int fixed = argc > 4 && strcmp(argv[4], "fixed") == 0;
     double t0 = now();
-    for (int i = 0; i < 4; i++) {
+    for (int i = 0; i < (fixed ? 0 : 4); i++) {
         if (batch) run_batch(law, &k, m);
         else m[0] = run_scalar(law, &k);
         sink += m[0].j_u;
@@ -369,7 +373,17 @@ int main(int argc, char **argv) {
     if (per_repeat > runs) per_repeat = runs;
     if (per_repeat < 1) per_repeat = 1;
     int lane_mismatch = 0;
-    for (int r = 0; r < REPEATS; r++) {
+    if (fixed) {
+        t0 = now();
+        for (long i = 0; i < runs; i++) {
+            if (batch) run_batch(law, &k, m);
+            else m[0] = run_scalar(law, &k);
+            sink += m[0].j_u;
+        }
+        for (int r = 0; r < REPEATS; r++)
+            per[r] = (now() - t0) / ((double)runs * (batch ? LANES : 1) * NSTEPS) * 1e9;
+    }
+    for (int r = 0; r < (fixed ? 0 : REPEATS); r++) {
         t0 = now();
         for (long i = 0; i < per_repeat; i++) {
             if (batch) run_batch(law, &k, m);
