@@ -32,9 +32,9 @@ cc="${CC:-cc}"
 laws="non_ppf ppf_as_written ppf_barrier"
 for law in $laws; do "$runs" "$law" euler 1 >"$tmp/ref.$law.json"; done
 for r in $(seq 1 "$rounds"); do
-  "${pin[@]}" "$bin" bench --json >"$tmp/ppsmc.$r.json"
+  ${pin[@]+"${pin[@]}"} "$bin" bench --json >"$tmp/ppsmc.$r.json"
   for law in $laws; do for mode in scalar batch; do
-    "${pin[@]}" "$tmp/paper_loop" "$mode" "$law" 2100 >"$tmp/c.$r.$mode.$law.json"
+    ${pin[@]+"${pin[@]}"} "$tmp/paper_loop" "$mode" "$law" 2100 >"$tmp/c.$r.$mode.$law.json"
   done; done
 done
 python3 - "$tmp" "$rounds" "$("$cc" --version | head -1)" <<'PY'
@@ -86,7 +86,7 @@ if not ok:
     sys.exit("METRIC CHECK FAILED (C against ppsmc, 1e-12 relative)")
 print("metric check: the C loops agree with ppsmc within 1e-12 relative")
 PY
-python3 - "$runs" "$tmp/paper_loop" "${ALT_ROUNDS:-41}" "${pin[@]}" <<'PY'
+python3 - "$runs" "$tmp/paper_loop" "${ALT_ROUNDS:-41}" ${pin[@]+"${pin[@]}"} <<'PY'
 import statistics, subprocess, sys, time
 runs, c_loop, rounds, pin = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4:]
 def wall(cmd):
