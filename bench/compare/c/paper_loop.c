@@ -373,6 +373,7 @@ int main(int argc, char **argv) {
     if (per_repeat > runs) per_repeat = runs;
     if (per_repeat < 1) per_repeat = 1;
     int lane_mismatch = 0;
+    double ns;
     if (fixed) {
         t0 = now();
         for (long i = 0; i < runs; i++) {
@@ -380,8 +381,7 @@ int main(int argc, char **argv) {
             else m[0] = run_scalar(law, &k);
             sink += m[0].j_u;
         }
-        for (int r = 0; r < REPEATS; r++)
-            per[r] = (now() - t0) / ((double)runs * (batch ? LANES : 1) * NSTEPS) * 1e9;
+        ns = (now() - t0) / ((double)runs * (batch ? LANES : 1) * NSTEPS) * 1e9;
     }
     for (int r = 0; r < (fixed ? 0 : REPEATS); r++) {
         t0 = now();
@@ -396,13 +396,16 @@ int main(int argc, char **argv) {
     if (batch)
         for (int i = 1; i < LANES; i++)
             if (memcmp(&m[i], &m[0], sizeof m[0]) != 0) lane_mismatch = 1;
-    qsort(per, REPEATS, sizeof per[0], cmp);
+    if (!fixed) {
+        qsort(per, REPEATS, sizeof per[0], cmp);
+        ns = per[REPEATS / 2];
+    }
     struct metrics x = m[0];
     printf("{\"impl\": \"c_%s\", \"law\": \"%s\", \"ns_per_step\": %.3f, \"lanes_agree\": %s, "
            "\"J_u\": %.17e, \"J_peak\": %.17e, \"J_viol\": %.17e, \"IAE\": %.17e, \"ISE\": %.17e, "
            "\"peak_u\": %.17e, \"chattering\": %.17e, \"saturated_fraction\": %.17e, "
            "\"reaching_time\": %.17e}\n",
-           argv[1], argv[2], per[REPEATS / 2], lane_mismatch ? "false" : "true", x.j_u,
+           argv[1], argv[2], ns, lane_mismatch ? "false" : "true", x.j_u,
            x.j_peak, x.j_viol, x.iae, x.ise, x.peak_u, x.tv / x.duration,
            (double)x.n_sat / (double)x.n, x.reach);
     return 0;
