@@ -451,6 +451,20 @@ fn a_sweep_starts_from_the_first_initial_condition_and_reports_an_infeasible_one
         sm["grid"][1]["metrics"]["J_u"]["median"],
         serde_json::Value::Null
     );
+    // The sweep's summary is built from the records as simulated; `merge` builds it
+    // from the rows parsed back: the same bytes, the run not simulated included.
+    let merged = s.dir.path().join("fo5-merged");
+    let o = bin()
+        .arg("merge")
+        .arg(&out)
+        .arg("--out")
+        .arg(&merged)
+        .output()
+        .expect("runs");
+    succeeded(&o);
+    for f in ["runs.csv", "summary.json"] {
+        assert_eq!(read(&merged.join(f)), read(&out.join(f)), "{f} after merge");
+    }
 
     // The second initial condition is never used: a grid on it is refused.
     let s = setup_fo(

@@ -215,8 +215,9 @@ impl Partial {
         sha256_hex(text.as_bytes())
     }
 
-    /// Saves chunk `c`, the records of its runs in order.
-    pub(super) fn write(&self, m: &Manifest, c: u64, recs: &[Record]) -> Result<()> {
+    /// Saves chunk `c`, the records of its runs in order; returns its rows as saved
+    /// (`runs.csv` lines).
+    pub(super) fn write(&self, m: &Manifest, c: u64, recs: &[Record]) -> Result<String> {
         let path = self.path(c);
         let rows = csv_text(&path, recs.iter().map(|r| cells(m, r)))?;
         let head = format!(
@@ -224,7 +225,8 @@ impl Partial {
             recs.len(),
             self.hash(c, &rows)
         );
-        write_atomic(&path, (head + &rows).as_bytes())
+        write_atomic(&path, (head + &rows).as_bytes())?;
+        Ok(rows)
     }
 
     /// The records of chunk `c` and its rows as text (`runs.csv` lines) if it is on

@@ -138,6 +138,7 @@
 //!   callback, resume);
 //! - `merge`: [`merge`] of shard folders.
 
+mod assemble;
 mod chunks;
 mod file;
 pub(crate) mod grid;

@@ -1,13 +1,13 @@
 //! Running a sweep: the runs of one shard in parallel chunks, each saved in
-//! `OUT.partial/` as it completes (see `chunks`), then `runs.csv` from the chunks in run
-//! order, the traces asked for, `summary.json` and `sweep.json`, into a
-//! [`ResultFolder`].
+//! `OUT.partial/` as it completes (see `chunks`) and added to `runs.csv` and the summary
+//! in run order by a writer thread while the next chunk runs (see `assemble`), then the
+//! traces asked for, `summary.json` and `sweep.json`, into a [`ResultFolder`].
 
-use super::chunks::{Partial, csv_text};
+use super::assemble::{Assembler, Chunk};
+use super::chunks::Partial;
 use super::file::Manifest;
 use super::load::Sweep;
 use super::record::{Record, StopCode};
-use super::runs_csv;
 use super::summary::{Summary, summarize};
 use crate::error::{Error, Result};
 use crate::output::{ResultFolder, beside, write_json, write_trace};
@@ -15,6 +15,7 @@ use crate::scenario::ScenarioError;
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::SyncSender;
 use std::time::Instant;
 
 /// `--shard K/N`: the runs i with i % N == K.
@@ -148,7 +149,7 @@ pub struct Interrupted {
 pub enum SweepEnd {
     /// Every file is written into the folder's temporary path; commit it.
     Done(Box<SweepReport>),
-    /// Stopped; nothing is written into the folder (drop it).
+    /// Stopped; the folder holds part of `runs.csv` (drop it).
     Interrupted(Interrupted),
 }
 
@@ -234,13 +235,20 @@ pub fn run_sweep_in(
     let threads = pool.current_num_threads();
     progress.start(in_shard);
     let t0 = Instant::now();
-    let saved = match run_chunks(sweep, &m, &partial, &pool, opts.resume, progress)? {
-        Ok(saved) => saved,
+    let out = folder.path().to_path_buf();
+    let run = Chunks {
+        sweep,
+        m: &m,
+        partial: &partial,
+        pool: &pool,
+        resume: opts.resume,
+        progress,
+    };
+    let (saved, (summary, infeasible)) = match run.run_and_assemble(&out)? {
+        Ok(done) => done,
         Err(i) => return Ok(SweepEnd::Interrupted(i)),
     };
     progress.finish();
-    let out = folder.path().to_path_buf();
-    let (summary, infeasible) = assemble(&m, &partial, &out)?;
     let seconds = t0.elapsed().as_secs_f64();
     let mut untraced = Vec::new();
     for &i in &m.traces {
@@ -277,103 +285,106 @@ struct Saved {
     recomputed: u64,
 }
 
-/// Simulates the chunks of the shard that are not saved yet (with `resume`: those not
-/// on disk or failing their check), saving each; `Err` when cancelled.
-fn run_chunks(
-    sweep: &Sweep,
-    m: &Manifest,
-    partial: &Partial,
-    pool: &rayon::ThreadPool,
+/// The chunks of one shard to simulate (those not saved yet; with `resume`: those not
+/// on disk or failing their check) and where they go.
+struct Chunks<'a> {
+    sweep: &'a Sweep,
+    m: &'a Manifest,
+    partial: &'a Partial,
+    pool: &'a rayon::ThreadPool,
     resume: bool,
-    progress: &dyn Progress,
-) -> Result<Result<Saved, Interrupted>> {
-    let isa = super::lanes::isa_from_env()?;
-    let shard = m.shard;
-    let mut saved = Saved {
-        resumed: 0,
-        recomputed: 0,
-    };
-    let mut done = 0;
-    let mut batch: Vec<u64> = Vec::new();
-    for c in 0..partial.chunks() {
-        let n = partial.runs_in(c);
-        if resume {
-            let on_disk = partial.path_exists(c);
-            if partial.read(m, c).is_some() {
-                saved.resumed += n;
-                done += n;
-                progress.advance(n);
-                continue;
-            }
-            saved.recomputed += u64::from(on_disk);
-        }
-        if progress.cancelled() {
-            return Ok(Err(Interrupted {
-                saved: done,
-                runs: m.runs_in_shard,
-                partial: partial.dir().to_path_buf(),
-            }));
-        }
-        let first = shard[0] + c * partial.chunk_runs() * shard[1];
-        batch.clear();
-        batch.extend((0..n).map(|j| first + j * shard[1]));
-        let res: Vec<Result<Vec<Record>>> = pool.install(|| {
-            batch
-                .par_chunks(super::lanes::LANES)
-                .map(|idx| {
-                    let r = sweep.run_group(idx, isa);
-                    progress.advance(idx.len() as u64);
-                    r
-                })
-                .collect()
-        });
-        let mut recs = Vec::with_capacity(batch.len());
-        for r in res {
-            recs.extend(r?);
-        }
-        partial.write(m, c, &recs)?;
-        done += n;
-    }
-    Ok(Ok(saved))
+    progress: &'a dyn Progress,
 }
 
-/// Writes `runs.csv` into `out`: its header, then the rows of the saved chunks in order
-/// as they are on disk (the bytes the row writer of `runs_csv` gives: the golden files
-/// and the merge test check it) and `shard.json`; returns the summary, computed in one
-/// pass as the records go by in run order (memory independent of the number of runs),
-/// and the number of infeasible initial conditions.
-fn assemble(m: &Manifest, partial: &Partial, out: &Path) -> Result<(Summary, u64)> {
-    use std::io::Write as _;
-    let path = out.join("runs.csv");
-    // A fresh file (exclusive: never through a link) in the fresh result folder.
-    let file = std::fs::File::create_new(&path).map_err(|e| Error::io(&path, e))?;
-    // The bytes are hashed on the way (the rows hash of shard.json, for merge).
-    let mut w = runs_csv::HashWriter::new(std::io::BufWriter::with_capacity(1 << 20, file));
-    let head = csv_text(&path, std::iter::once(runs_csv::header(m)))?;
-    w.write_all(head.as_bytes())
-        .map_err(|e| Error::io(&path, e))?;
-    let mut acc = super::summary::SummaryAcc::new(m);
-    let (mut n_rows, mut infeasible) = (0_u64, 0_u64);
-    for c in 0..partial.chunks() {
-        let (chunk, rows) = partial.read(m, c).ok_or_else(|| {
-            Error::Failed(format!(
-                "saved chunk {c} in {} changed while the sweep ran",
-                partial.dir().display()
-            ))
-        })?;
-        w.write_all(rows.as_bytes())
-            .map_err(|e| Error::io(&path, e))?;
-        for r in &chunk {
-            acc.push(r);
-            n_rows += 1;
-            infeasible += u64::from(r.stop == StopCode::InfeasibleInitial);
-        }
+impl Chunks<'_> {
+    /// Simulates the chunks in order on the pool while a writer thread saves each,
+    /// writes `runs.csv` (its rows in run order: the bytes the row writer of
+    /// `runs_csv` gives, which the golden files and the merge test check) and
+    /// `shard.json` into `out` and accumulates the summary in one pass (see
+    /// `assemble`; memory independent of the number of runs: at most two chunks wait
+    /// for the writer). `Err` when cancelled (the chunks simulated are saved first).
+    fn run_and_assemble(&self, out: &Path) -> Result<Result<(Saved, (Summary, u64)), Interrupted>> {
+        std::thread::scope(|s| {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<Chunk>(1);
+            let (m, partial) = (self.m, self.partial);
+            let writer = s.spawn(move || -> Result<Assembler<'_>> {
+                let mut a = Assembler::create(m, out)?;
+                for chunk in rx {
+                    a.add(partial, chunk)?;
+                }
+                Ok(a)
+            });
+            let fed = self.feed(&tx);
+            drop(tx);
+            // The writer's error first: it is why the feeding stopped.
+            let a = writer
+                .join()
+                .map_err(|_| Error::Failed("the thread writing runs.csv stopped".into()))??;
+            match fed? {
+                Ok(saved) => Ok(Ok((saved, a.finish(out)?))),
+                Err(i) => Ok(Err(i)),
+            }
+        })
     }
-    let (buf, hash) = w.into_parts();
-    buf.into_inner()
-        .map_err(|e| Error::io(&path, e.into_error()))?;
-    runs_csv::write_shard_file(out, m, n_rows, hash)?;
-    Ok((acc.finish(), infeasible))
+
+    /// Sends every chunk in order to the writer: read from disk (a resume) or
+    /// simulated; stops early when the writer has stopped (its error says why).
+    fn feed(&self, tx: &SyncSender<Chunk>) -> Result<Result<Saved, Interrupted>> {
+        let (m, partial, progress) = (self.m, self.partial, self.progress);
+        let isa = super::lanes::isa_from_env()?;
+        let shard = m.shard;
+        let mut saved = Saved {
+            resumed: 0,
+            recomputed: 0,
+        };
+        let mut done = 0;
+        let mut batch: Vec<u64> = Vec::new();
+        for c in 0..partial.chunks() {
+            let n = partial.runs_in(c);
+            if self.resume {
+                let on_disk = partial.path_exists(c);
+                if let Some((recs, rows)) = partial.read(m, c) {
+                    saved.resumed += n;
+                    done += n;
+                    progress.advance(n);
+                    if tx.send(Chunk::Loaded(recs, rows)).is_err() {
+                        break;
+                    }
+                    continue;
+                }
+                saved.recomputed += u64::from(on_disk);
+            }
+            if progress.cancelled() {
+                return Ok(Err(Interrupted {
+                    saved: done,
+                    runs: m.runs_in_shard,
+                    partial: partial.dir().to_path_buf(),
+                }));
+            }
+            let first = shard[0] + c * partial.chunk_runs() * shard[1];
+            batch.clear();
+            batch.extend((0..n).map(|j| first + j * shard[1]));
+            let res: Vec<Result<Vec<Record>>> = self.pool.install(|| {
+                batch
+                    .par_chunks(super::lanes::LANES)
+                    .map(|idx| {
+                        let r = self.sweep.run_group(idx, isa);
+                        progress.advance(idx.len() as u64);
+                        r
+                    })
+                    .collect()
+            });
+            let mut recs = Vec::with_capacity(batch.len());
+            for r in res {
+                recs.extend(r?);
+            }
+            if tx.send(Chunk::Computed(c, recs)).is_err() {
+                break;
+            }
+            done += n;
+        }
+        Ok(Ok(saved))
+    }
 }
 
 /// Writes summary.json and sweep.json.
