@@ -285,6 +285,10 @@ struct Saved {
     recomputed: u64,
 }
 
+/// What the chunks found on disk, the summary and the number of infeasible initial
+/// conditions.
+type Assembled = (Saved, (Summary, u64));
+
 /// The chunks of one shard to simulate (those not saved yet; with `resume`: those not
 /// on disk or failing their check) and where they go.
 struct Chunks<'a> {
@@ -303,7 +307,7 @@ impl Chunks<'_> {
     /// `shard.json` into `out` and accumulates the summary in one pass (see
     /// `assemble`; memory independent of the number of runs: at most two chunks wait
     /// for the writer). `Err` when cancelled (the chunks simulated are saved first).
-    fn run_and_assemble(&self, out: &Path) -> Result<Result<(Saved, (Summary, u64)), Interrupted>> {
+    fn run_and_assemble(&self, out: &Path) -> Result<Result<Assembled, Interrupted>> {
         std::thread::scope(|s| {
             let (tx, rx) = std::sync::mpsc::sync_channel::<Chunk>(1);
             let (m, partial) = (self.m, self.partial);
