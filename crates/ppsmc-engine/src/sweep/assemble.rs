@@ -32,6 +32,7 @@ pub(super) enum Chunk {
 /// `runs.csv` being written and the summary being accumulated, chunk by chunk.
 pub(super) struct Assembler<'m> {
     m: &'m Manifest,
+    partial: &'m Partial,
     path: PathBuf,
     w: HashWriter<BufWriter<File>>,
     acc: SummaryAcc<'m>,
@@ -40,8 +41,9 @@ pub(super) struct Assembler<'m> {
 }
 
 impl<'m> Assembler<'m> {
-    /// Starts `runs.csv` (its header) in the fresh result folder `out`.
-    pub(super) fn create(m: &'m Manifest, out: &Path) -> Result<Self> {
+    /// Starts `runs.csv` (its header) in the fresh result folder `out`, the chunks
+    /// being saved in `partial`.
+    pub(super) fn create(m: &'m Manifest, partial: &'m Partial, out: &Path) -> Result<Self> {
         let path = out.join("runs.csv");
         // A fresh file (exclusive: never through a link) in the fresh result folder.
         let file = File::create_new(&path).map_err(|e| Error::io(&path, e))?;
@@ -51,6 +53,7 @@ impl<'m> Assembler<'m> {
             .map_err(|e| Error::io(&path, e))?;
         Ok(Self {
             m,
+            partial,
             path,
             w,
             acc: SummaryAcc::new(m),
@@ -60,10 +63,10 @@ impl<'m> Assembler<'m> {
     }
 
     /// Adds the next chunk in run order (saving it first when it was just simulated).
-    pub(super) fn add(&mut self, partial: &Partial, chunk: Chunk) -> Result<()> {
+    pub(super) fn add(&mut self, chunk: Chunk) -> Result<()> {
         let (recs, rows) = match chunk {
             Chunk::Computed(c, recs) => {
-                let rows = partial.write(self.m, c, &recs)?;
+                let rows = self.partial.write(self.m, c, &recs)?;
                 (recs, rows)
             }
             Chunk::Loaded(recs, rows) => (recs, rows),

@@ -312,9 +312,9 @@ impl Chunks<'_> {
             let (tx, rx) = std::sync::mpsc::sync_channel::<Chunk>(1);
             let (m, partial) = (self.m, self.partial);
             let writer = s.spawn(move || -> Result<Assembler<'_>> {
-                let mut a = Assembler::create(m, out)?;
+                let mut a = Assembler::create(m, partial, out)?;
                 for chunk in rx {
-                    a.add(partial, chunk)?;
+                    a.add(chunk)?;
                 }
                 Ok(a)
             });
