@@ -25,6 +25,9 @@ use ppsmc_sim::prelude::*;
 /// Runs per lane batch (8 f64 lanes: two AVX2 registers, one AVX-512 register, so two
 /// independent chains per step on AVX2; `ppsmc bench` measures 4 and 8: 8 was as fast
 /// or faster per run for the paper laws, with the same instructions per run-step).
+/// 16 lanes on AVX-512F (`ppsmc_sim::lanes::simulate_wide_avx512`, the bench's
+/// 16-lane case) were faster on one thread but made the two-thread 100,000-run sweep
+/// slower (median 4.52 -> 5.13 s in 8 alternating rounds, 2026-12-25), so sweeps keep 8.
 pub const LANES: usize = 8;
 
 /// The instruction-set path: `PPSMC_ISA` if set (an unknown or unsupported value is an

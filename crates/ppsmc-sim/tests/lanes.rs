@@ -147,6 +147,63 @@ fn lanes_equal_the_scalar_loop_on_every_path() {
     assert!(early > 0, "no run stopped early");
 }
 
+/// 16 lanes on AVX-512F (`simulate_wide_avx512`: Euler, the disturbance read in lanes)
+/// against the scalar loop, bit for bit, full and partial batches of the three laws;
+/// on a CPU without AVX-512F, and for an RK4 batch, it runs nothing and says so. In a
+/// thread with a large stack: the unoptimised 16-lane loop's frame overflows a test
+/// thread's 2 MiB (the engine takes 8 lanes in unoptimised builds).
+#[test]
+fn sixteen_lanes_on_avx512_equal_the_scalar_loop() {
+    std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(sixteen_lanes)
+        .unwrap()
+        .join()
+        .unwrap();
+}
+
+fn sixteen_lanes() {
+    let mut rng = ChaCha8Rng::seed_from_u64(1616);
+    let mut ran = 0;
+    for kind in [LawKind::PpfAsWritten, LawKind::NonPpf, LawKind::PpfBarrier] {
+        for live in [16, 11] {
+            let sine = live == 16;
+            let runs: Vec<LaneRun> = (0..live)
+                .map(|_| {
+                    let wild = rng.random_bool(0.3);
+                    random_run(&mut rng, kind, sine, wild)
+                })
+                .collect();
+            let mut cfg = SimConfig {
+                t_end: 1.5,
+                dt: 1e-3,
+                integrator: Integrator::Rk4,
+            };
+            let rk4 = Batch::<16>::new(&runs, &cfg).expect("one shape");
+            let mut soa = LaneMetrics::<16>::new([0.01; 16]);
+            assert!(ppsmc_sim::lanes::simulate_wide_avx512(&rk4, &mut soa).is_none());
+            cfg.integrator = Integrator::Euler;
+            let batch = Batch::<16>::new(&runs, &cfg).expect("one shape");
+            let ri: [f64; 16] = core::array::from_fn(|l| runs.get(l).map_or(0.3, rho_inf));
+            let mut soa = (LaneMetrics::<16>::new([0.01; 16]), LaneStep::<16>::new(ri));
+            let Some(stops) = ppsmc_sim::lanes::simulate_wide_avx512(&batch, &mut soa) else {
+                assert!(!Isa::Avx512.supported(), "AVX-512F here, but nothing ran");
+                eprintln!("no AVX-512F on this CPU: the 16-lane path is not tested here");
+                return;
+            };
+            let (m, s) = (soa.0.finish(), soa.1.finish());
+            for (l, r) in runs.iter().enumerate() {
+                let mut a = acc(r);
+                let stop = r.simulate_scalar(&cfg, &mut a);
+                let got = format!("{:?} {:?} {:?}", m[l], s[l], stops[l]);
+                assert_eq!(got, report(a, &stop), "{kind:?} live {live} lane {l}");
+                ran += 1;
+            }
+        }
+    }
+    assert_eq!(ran, 3 * (16 + 11));
+}
+
 #[test]
 fn a_traced_lane_has_the_scalar_trace() {
     let mut rng = ChaCha8Rng::seed_from_u64(77);

@@ -17,7 +17,8 @@
 //!
 //! - Lanes: the same runs stepped 4 or 8 at a time by `ppsmc_sim::lanes` (as `ppsmc
 //!   sweep` steps them) on the instruction set `PPSMC_ISA` names or the widest this CPU
-//!   runs; ns per step is per run (batch time / (lanes x steps)).
+//!   runs, and 16 at a time on AVX-512F for Euler (the sweeps' batch there); ns per
+//!   step is per run (batch time / (lanes x steps)).
 //!
 //! Every figure is the median over repeats. `--json` prints
 //! `{"cases": [{"name", "law", "threads", "lanes", "isa", "ns_per_step", "runs_per_s"}]}`.
@@ -27,7 +28,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use ppsmc_sim::lanes::dispatch::one_run_isa;
-use ppsmc_sim::lanes::{Batch, Isa, LaneMetrics, LaneRun, LaneSignal, simulate_lanes_into};
+use ppsmc_sim::lanes::{
+    Batch, Isa, LaneMetrics, LaneRun, LaneSignal, simulate_lanes_into, simulate_wide_avx512,
+};
 use ppsmc_sim::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -43,7 +46,7 @@ struct Case {
     law: &'static str,
     /// Threads used.
     threads: usize,
-    /// Runs stepped together per thread: 1 for the scalar loop, 4 or 8 for the lanes.
+    /// Runs stepped together per thread: 1 for the scalar loop, 4, 8 or 16 for the lanes.
     lanes: usize,
     /// The instruction-set path: `scalar`, or the lanes' (`sse2`, `avx2`, `avx512`).
     isa: &'static str,
@@ -175,6 +178,25 @@ fn all_threads(run: &(dyn Fn() -> f64 + Sync), batch: usize, repeats: usize) -> 
 /// The runs of `Bench` stepped `N` at a time in lanes on `isa`, with the online metrics
 /// per lane (`LaneMetrics`, as sweeps record them); returns the sum of J_u.
 fn lane_batch<const N: usize>(b: &Bench, isa: Isa) -> f64 {
+    lanes_with(b, |batch: &Batch<N>, rec: &mut LaneMetrics<N>| {
+        Some(simulate_lanes_into(isa, batch, rec))
+    })
+}
+
+/// [`lane_batch`] for 16 lanes on AVX-512F (Euler only: `simulate_wide_avx512`); NaN
+/// where it cannot run.
+fn wide_batch(b: &Bench) -> f64 {
+    lanes_with(b, |batch: &Batch<16>, rec: &mut LaneMetrics<16>| {
+        simulate_wide_avx512(batch, rec)
+    })
+}
+
+/// N copies of the run of `Bench` in one batch through `sim`; the sum of J_u (NaN
+/// where the batch cannot be formed or run).
+fn lanes_with<const N: usize, S>(b: &Bench, sim: S) -> f64
+where
+    S: Fn(&Batch<N>, &mut LaneMetrics<N>) -> Option<[Stop; N]>,
+{
     let scenario::BuiltPlant::Oscillator(plant) = &b.sc.plant else {
         return f64::NAN;
     };
@@ -194,8 +216,16 @@ fn lane_batch<const N: usize>(b: &Bench, isa: Isa) -> f64 {
         return f64::NAN;
     };
     let mut rec = LaneMetrics::<N>::new([b.def.spec.gain.eps; N]);
-    simulate_lanes_into(isa, &batch, &mut rec);
+    if sim(&batch, &mut rec).is_none() {
+        return f64::NAN;
+    }
     rec.finish().into_iter().map(|m| m.j_u).sum()
+}
+
+/// Whether the 16-lane case runs: on AVX-512F, for Euler (as sweeps batch), in
+/// optimised builds (an unoptimised 16-lane loop's frame overflows a thread's stack).
+fn wide(b: &Bench, isa: Isa) -> bool {
+    isa == Isa::Avx512 && b.sc.sim.integrator == Integrator::Euler && !cfg!(debug_assertions)
 }
 
 /// The one-run loop's path: `scalar` (baseline x86-64) or `scalar-avx2` (the same loop
@@ -215,11 +245,15 @@ fn law_cases(b: &Bench, name: &str, batch: usize, effort: Effort, isa: Isa) -> V
     let scalar = || b.run().1;
     let l4 = || lane_batch::<4>(b, isa);
     let l8 = || lane_batch::<8>(b, isa);
-    let variants: [(usize, &'static str, &(dyn Fn() -> f64 + Sync)); 3] = [
+    let l16 = || wide_batch(b);
+    let mut variants: Vec<(usize, &'static str, &(dyn Fn() -> f64 + Sync))> = vec![
         (1, one_run_label(), &scalar),
         (4, isa.name(), &l4),
         (8, isa.name(), &l8),
     ];
+    if wide(b, isa) {
+        variants.push((16, isa.name(), &l16));
+    }
     let mut cases = Vec::new();
     for (lanes, isa_name, f) in variants {
         let calls = batch.div_ceil(lanes);
@@ -281,7 +315,8 @@ fn measure(effort: Effort) -> Result<Vec<Case>> {
             let j = sc.run().1;
             let (j4, j8) = (lane_batch::<4>(&sc, isa), lane_batch::<8>(&sc, isa));
             let sum = |n: usize| (0..n).map(|_| j).sum::<f64>();
-            if j4.to_bits() != sum(4).to_bits() || j8.to_bits() != sum(8).to_bits() {
+            let j16_ok = !wide(&sc, isa) || wide_batch(&sc).to_bits() == sum(16).to_bits();
+            if j4.to_bits() != sum(4).to_bits() || j8.to_bits() != sum(8).to_bits() || !j16_ok {
                 bail!(
                     "{law} with {}: the lanes ({}) disagree with the scalar loop",
                     integrator.name(),

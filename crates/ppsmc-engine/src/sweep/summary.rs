@@ -680,15 +680,17 @@ pub fn histogram(out: &std::path::Path, m: &Manifest, s: &Summary) -> Option<Fig
     if !m.axes.is_empty() || m.runs_total < 2 {
         return None;
     }
-    // Read in pieces: only the J_peak column is kept (8 B a run).
+    // Read in pieces: only the J_peak column is parsed and kept (8 B a run; its cells
+    // are numbers or the tokens `inf`, `-inf`, `nan`, or empty for a run not
+    // simulated, and only the finite numbers count).
     let file = std::fs::File::open(out.join("runs.csv")).ok()?;
     let mut rd = super::runs_csv::reader_of(std::io::BufReader::with_capacity(1 << 16, file));
     let metric = MetricName::JPeak;
+    let col = rd.headers().ok()?.iter().position(|h| h == metric.name())?;
     let values: Vec<f64> = rd
         .records()
         .filter_map(|r| r.ok())
-        .filter_map(|r| super::runs_csv::parse_row(m, &r).ok())
-        .map(|r| r.metric(metric))
+        .filter_map(|r| r.get(col).and_then(|c| c.parse::<f64>().ok()))
         .filter(|v| v.is_finite())
         .collect();
     if values.is_empty() {

@@ -7,6 +7,9 @@
 //! `scalar` runs each lane through the scalar loop). The copies differ only in the
 //! vector width LLVM uses: every operation is the same IEEE operation (no fused
 //! multiply-add is enabled or written), so every path gives the same bits.
+//! [`simulate_wide_avx512`] is the one loop compiled for AVX-512F alone (Euler, the
+//! disturbance read in lanes): for batches wider than the other paths can afford to
+//! compile (16 lanes), and `None` wherever it cannot run.
 //!
 //! The only `unsafe` of the crate is here: calling a `#[target_feature]` function,
 //! which is sound once the feature is detected.
@@ -154,6 +157,32 @@ fn run_avx2<const N: usize, R: LaneRecorder<N>>(batch: &Batch<N>, rec: &mut R) -
 #[target_feature(enable = "avx512f")]
 fn run_avx512<const N: usize, R: LaneRecorder<N>>(batch: &Batch<N>, rec: &mut R) -> [Stop; N] {
     run_batch(batch, rec)
+}
+
+/// Runs an Euler batch whose disturbance is read in lanes on AVX-512F, where this CPU
+/// has it; `None` (nothing run) on any other CPU or batch. The loop is compiled for
+/// AVX-512F only, so a wide batch (16 lanes: two 512-bit registers a value) costs one
+/// loop copy, not [`simulate_lanes_into`]'s twelve. The same bits as every other path.
+pub fn simulate_wide_avx512<const N: usize, R: LaneRecorder<N>>(
+    batch: &Batch<N>,
+    rec: &mut R,
+) -> Option<[Stop; N]> {
+    #[cfg(target_arch = "x86_64")]
+    if Isa::Avx512.supported() {
+        // SAFETY: the CPU has AVX-512F (checked just above).
+        return unsafe { run_wide_avx512(batch, rec) };
+    }
+    let _ = (batch, rec);
+    None
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn run_wide_avx512<const N: usize, R: LaneRecorder<N>>(
+    batch: &Batch<N>,
+    rec: &mut R,
+) -> Option<[Stop; N]> {
+    super::run_euler_in_lanes(batch, rec)
 }
 
 /// The instruction set of the one-run loop ([`crate::simulate::simulate_into`]) for the

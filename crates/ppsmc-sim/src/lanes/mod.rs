@@ -41,7 +41,7 @@ use ppsmc_core::lanes::{F64x, Mask};
 use ppsmc_core::law::Law;
 use ppsmc_core::ppf::ExpPpf;
 
-pub use dispatch::{Isa, IsaError, simulate_lanes, simulate_lanes_into};
+pub use dispatch::{Isa, IsaError, simulate_lanes, simulate_lanes_into, simulate_wide_avx512};
 pub use record::{LaneMetrics, LaneRecorder, LaneRows, LaneStep, PerLane};
 
 /// The disturbances lanes can run: a sine or a constant.
@@ -429,6 +429,22 @@ pub(crate) fn run_batch<const N: usize, R: LaneRecorder<N>>(
                 run_loop::<N, false, R, _>(b, rec, g)
             }
         }
+    }
+}
+
+/// The lanes' loop for an Euler batch whose disturbance is read in lanes (every lane a
+/// sine or every lane a constant); `None` for any other batch. One loop copy instead of
+/// [`run_batch`]'s four, for the wide batches compiled for one instruction set only.
+#[inline(always)]
+pub(crate) fn run_euler_in_lanes<const N: usize, R: LaneRecorder<N>>(
+    b: &Batch<N>,
+    rec: &mut R,
+) -> Option<[Stop; N]> {
+    match b.grid {
+        Some(g) if b.cfg.integrator == Integrator::Euler => {
+            Some(run_loop::<N, false, R, _>(b, rec, g))
+        }
+        _ => None,
     }
 }
 
