@@ -151,7 +151,7 @@ fn lanes_equal_the_scalar_loop_on_every_path() {
 /// against the scalar loop, bit for bit, full and partial batches of the three laws;
 /// on a CPU without AVX-512F, and for an RK4 batch, it runs nothing and says so. In a
 /// thread with a large stack: the unoptimised 16-lane loop's frame overflows a test
-/// thread's 2 MiB (the engine takes 8 lanes in unoptimised builds).
+/// thread's 2 MiB (`ppsmc bench` runs its 16-lane case in optimised builds only).
 #[test]
 fn sixteen_lanes_on_avx512_equal_the_scalar_loop() {
     std::thread::Builder::new()

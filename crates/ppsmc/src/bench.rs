@@ -17,8 +17,9 @@
 //!
 //! - Lanes: the same runs stepped 4 or 8 at a time by `ppsmc_sim::lanes` (as `ppsmc
 //!   sweep` steps them) on the instruction set `PPSMC_ISA` names or the widest this CPU
-//!   runs, and 16 at a time on AVX-512F for Euler (the sweeps' batch there); ns per
-//!   step is per run (batch time / (lanes x steps)).
+//!   runs, and 16 at a time on AVX-512F for Euler (`simulate_wide_avx512`; measured
+//!   here, not used by sweeps: see `ppsmc_engine::lanes_batch::LANES`); ns per step is
+//!   per run (batch time / (lanes x steps)).
 //!
 //! Every figure is the median over repeats. `--json` prints
 //! `{"cases": [{"name", "law", "threads", "lanes", "isa", "ns_per_step", "runs_per_s"}]}`.
@@ -222,8 +223,9 @@ where
     rec.finish().into_iter().map(|m| m.j_u).sum()
 }
 
-/// Whether the 16-lane case runs: on AVX-512F, for Euler (as sweeps batch), in
-/// optimised builds (an unoptimised 16-lane loop's frame overflows a thread's stack).
+/// Whether the 16-lane case runs: on AVX-512F, for Euler (the one loop
+/// `simulate_wide_avx512` has), in optimised builds (an unoptimised 16-lane loop's
+/// frame overflows a thread's stack).
 fn wide(b: &Bench, isa: Isa) -> bool {
     isa == Isa::Avx512 && b.sc.sim.integrator == Integrator::Euler && !cfg!(debug_assertions)
 }
