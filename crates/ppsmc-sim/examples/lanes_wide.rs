@@ -10,34 +10,24 @@
 use ppsmc_core::prelude::*;
 use ppsmc_sim::lanes::{Batch, LaneMetrics, LaneRun, LaneSignal, LaneStep};
 use ppsmc_sim::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
-
-/// A small deterministic generator (xorshift64*), uniform in [0, 1).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 fn runs(n: usize) -> Vec<LaneRun> {
     let law = ppsmc_core::paper::law::<f64>(LawKind::PpfAsWritten).expect("paper law");
     let plant = OscillatorPlant(ppsmc_core::paper::oscillator().expect("paper oscillator"));
-    let mut rng = Rng(2024);
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
     (0..n)
         .map(|_| {
             let signal = LaneSignal::Sine(Sine {
-                amplitude: ppsmc_core::paper::D_MAX * rng.next(),
-                omega: 5.0 + 15.0 * rng.next(),
-                phase: std::f64::consts::TAU * rng.next(),
+                amplitude: ppsmc_core::paper::D_MAX * rng.random::<f64>(),
+                omega: 5.0 + 15.0 * rng.random::<f64>(),
+                phase: std::f64::consts::TAU * rng.random::<f64>(),
             });
             let x0 = [
-                0.95 * 2.5 * (2.0 * rng.next() - 1.0),
-                2.0 * rng.next() - 1.0,
+                0.95 * 2.5 * (2.0 * rng.random::<f64>() - 1.0),
+                2.0 * rng.random::<f64>() - 1.0,
             ];
             LaneRun {
                 plant,
